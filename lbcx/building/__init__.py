@@ -1,0 +1,26 @@
+"""Building physics, written once for numpy, torch and casadi."""
+
+from lbcx.building.backends import NUMPY, Ops, get_ops
+from lbcx.building.physics import (
+    ACTION_NAMES,
+    EXO_NAMES,
+    N_ACTIONS,
+    N_EXO,
+    N_ZONES,
+    Building,
+    band_deviation,
+    cost_terms,
+    power,
+    power_linearized,
+    stage_cost,
+    step,
+    step_linearized,
+    temps,
+    zone_temps,
+)
+
+__all__ = [
+    "ACTION_NAMES", "EXO_NAMES", "N_ACTIONS", "N_EXO", "N_ZONES", "NUMPY", "Building", "Ops",
+    "band_deviation", "cost_terms", "get_ops", "power", "power_linearized", "stage_cost", "step",
+    "step_linearized", "temps", "zone_temps",
+]

@@ -1,0 +1,247 @@
+"""The building, written once: bilinear dynamics, HVAC power and stage cost.
+
+Every controller and the simulator call these functions; none re-derives the
+physics.  The reduced-order model (ROM) is the one published with the paper
+(``models.p``, see ``../shared/data/nrel-lbc/SOURCE.md``):
+
+* state ``x`` with zone temperatures ``T_z = C_z x_z + mean_output_z``;
+* ``x_z(t+1) = A_z x_z(t) + B[0,z] (T_oa - T_z) + B[1,z] m_z (T_s - T_z)
+  + B[2,z] (T_nbr(z) - T_z) + B[3,z] Q_z``;
+* ``P = (1/COP) sum(m) max(T_oa - T_s, 0) + k1 sum(m)^3 + k2`` in kW;
+* stage cost (paper eq. 3-4, plus the PC penalty of section 5.1.1)
+  ``c_t = lambda_t P_t tau + mu sum_z dev(T_z(t))^2 + nu max(P_t - limit_t, 0)^2``,
+  where ``dev`` is the distance of ``T_z`` outside the comfort band.
+
+Arrays: actions ``u = [m_1..m_5, T_supply]`` and exogenous inputs
+``w = [T_oa, Q_1..Q_5]`` (kW) on the last axis.  Each function takes an
+:class:`~lbcx.building.backends.Ops` to stay backend-agnostic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from lbcx.building.backends import NUMPY, Ops
+
+N_ZONES = 5
+N_ACTIONS = N_ZONES + 1
+N_EXO = N_ZONES + 1
+ACTION_NAMES = ("m_1", "m_2", "m_3", "m_4", "m_5", "T_supply")
+EXO_NAMES = ("T_oa", "Q_solar_1", "Q_solar_2", "Q_solar_3", "Q_solar_4", "Q_solar_5")
+
+
+def _floats(a: Any) -> tuple[float, ...]:
+    return tuple(float(v) for v in np.asarray(a, dtype=float).ravel())
+
+
+@dataclass(frozen=True)
+class Building:
+    """Parameters of the five-zone ROM and its HVAC box (paper Table 1).
+
+    Stored as tuples of Python floats: they multiply numpy arrays, torch
+    tensors and casadi symbols alike without dtype surprises, and keep the
+    dataclass hashable so solvers can be cached per building.
+    """
+
+    A: tuple[float, ...]
+    B: tuple[tuple[float, ...], ...]  # 4 feature rows x 5 zones
+    C: tuple[float, ...]
+    mean_output: tuple[float, ...]
+    neighbor: tuple[int, ...]
+    inv_cop: float
+    k1: float
+    k2: float
+    dt_h: float = 1.0 / 12.0
+    u_min: tuple[float, ...] = (0.22, 0.22, 0.22, 0.22, 0.32, 10.0)
+    u_max: tuple[float, ...] = (2.2, 2.2, 2.2, 2.2, 3.2, 16.0)
+    comfort_penalty: float = 10.0
+    T_init: tuple[float, ...] = field(default=(26.0,) * N_ZONES)
+
+    def __post_init__(self) -> None:
+        for name, value, n in (("A", self.A, 5), ("C", self.C, 5), ("mean_output", self.mean_output, 5),
+                               ("neighbor", self.neighbor, 5), ("u_min", self.u_min, 6),
+                               ("u_max", self.u_max, 6), ("T_init", self.T_init, 5)):
+            if len(value) != n:
+                raise ValueError(f"building.{name} must have {n} entries, got {len(value)}")
+        if len(self.B) != 4 or any(len(r) != N_ZONES for r in self.B):
+            raise ValueError("building.B must be 4x5 (feature rows x zones)")
+        bad = [ACTION_NAMES[i] for i in range(N_ACTIONS) if self.u_min[i] > self.u_max[i]]
+        if bad:
+            raise ValueError(f"building bounds: u_min > u_max for {', '.join(bad)}")
+        if any(not 0 <= n < N_ZONES for n in self.neighbor):
+            raise ValueError("building.neighbor indices must be zone indices 0..4")
+
+    @classmethod
+    def from_model(cls, model: dict, **overrides: Any) -> Building:
+        """Build from the upstream ``models.p`` dict (already validated)."""
+        inv_cop, k1, k2 = _floats(model["hvac_parameters"])
+        B = np.asarray(model["B"], dtype=float)
+        kw: dict[str, Any] = dict(
+            A=_floats(model["A"]),
+            B=tuple(_floats(row) for row in B),
+            C=_floats(model["C"]),
+            mean_output=_floats(model["mean_output"]),
+            neighbor=tuple(int(v) for v in np.asarray(model["u_neighbor"]).ravel()),
+            inv_cop=inv_cop,
+            k1=k1,
+            k2=k2,
+            dt_h=float(model["delta_t"]),
+        )
+        for key, value in overrides.items():
+            kw[key] = value if np.isscalar(value) else _floats(value)
+        return cls(**kw)
+
+    # Convenience arrays (numpy) for simulators and solvers.
+    @property
+    def lb(self) -> np.ndarray:
+        return np.array(self.u_min)
+
+    @property
+    def ub(self) -> np.ndarray:
+        return np.array(self.u_max)
+
+    @property
+    def u_min_power(self) -> np.ndarray:
+        """Minimum-power action: minimum flows, warmest supply air."""
+        return np.array(self.u_min[:N_ZONES] + (self.u_max[N_ZONES],))
+
+    def state_from_temps(self, T: np.ndarray) -> np.ndarray:
+        return (np.asarray(T, dtype=float) - np.array(self.mean_output)) / np.array(self.C)
+
+
+def zone_temps(b: Building, x: Any, ops: Ops = NUMPY) -> list[Any]:
+    """Per-zone temperatures ``T_z = C_z x_z + mean_z`` as a list of columns."""
+    return [b.C[z] * ops.col(x, z) + b.mean_output[z] for z in range(N_ZONES)]
+
+
+def temps(b: Building, x: Any, ops: Ops = NUMPY) -> Any:
+    """Zone temperatures stacked like ``x``."""
+    return ops.stack(zone_temps(b, x, ops))
+
+
+def _update(b: Building, x: Any, w: Any, T: list[Any], cooling: list[Any], ops: Ops) -> Any:
+    """``x' = A x + B^T features``, with the cooling feature supplied by the caller."""
+    t_oa = ops.col(w, 0)
+    new = []
+    for z in range(N_ZONES):
+        new.append(
+            b.A[z] * ops.col(x, z)
+            + b.B[0][z] * (t_oa - T[z])
+            + b.B[1][z] * cooling[z]
+            + b.B[2][z] * (T[b.neighbor[z]] - T[z])
+            + b.B[3][z] * ops.col(w, 1 + z)
+        )
+    return ops.stack(new)
+
+
+def step(b: Building, x: Any, u: Any, w: Any, ops: Ops = NUMPY) -> Any:
+    """Exact bilinear ROM: the next state from state, action and exogenous input."""
+    T = zone_temps(b, x, ops)
+    t_s = ops.col(u, N_ZONES)
+    cooling = [ops.col(u, z) * (t_s - T[z]) for z in range(N_ZONES)]
+    return _update(b, x, w, T, cooling, ops)
+
+
+def total_flow(u: Any, ops: Ops = NUMPY) -> Any:
+    return sum(ops.col(u, z) for z in range(N_ZONES))
+
+
+def power(b: Building, u: Any, w: Any, ops: Ops = NUMPY) -> tuple[Any, Any, Any]:
+    """HVAC power in kW: ``(P_chiller, P_fan, P_total)``.
+
+    The chiller term keeps the upstream ``max(T_oa - T_supply, 0)``: supply air
+    warmer than outdoor air costs no chiller power.
+    """
+    m = total_flow(u, ops)
+    p_ch = b.inv_cop * m * ops.relu(ops.col(w, 0) - ops.col(u, N_ZONES))
+    p_fan = b.k1 * m**3 + b.k2
+    return p_ch, p_fan, p_ch + p_fan
+
+
+def band_deviation(T: Any, lo: Any, hi: Any, ops: Ops = NUMPY) -> Any:
+    """Distance outside ``[lo, hi]``: ``max(lo - T, 0) + max(T - hi, 0)`` (paper eq. 4, unsquared)."""
+    return ops.relu(lo - T) + ops.relu(T - hi)
+
+
+def cost_terms(
+    b: Building,
+    x: Any,
+    u: Any,
+    w: Any,
+    price: Any,
+    lo: Any,
+    hi: Any,
+    limit: Any = None,
+    nu: float = 0.0,
+    ops: Ops = NUMPY,
+    p_total: Any = None,
+) -> dict[str, Any]:
+    """Stage cost of step t and its parts (paper eq. 3-4 and the PC penalty).
+
+    ``x`` is the state at the start of the step (the comfort term charges
+    ``T(t)``, as in eq. 3 and the loss of eq. 11); ``u`` the applied action.
+    ``limit=None`` means no power limit (TOU, RTP).  ``p_total`` lets the
+    convex twin pass its own power; by default the exact power is used.
+    """
+    if p_total is None:
+        p_total = power(b, u, w, ops)[2]
+    energy = price * p_total * b.dt_h
+    comfort = b.comfort_penalty * sum(
+        band_deviation(Tz, lo, hi, ops) ** 2 for Tz in zone_temps(b, x, ops)
+    )
+    terms = {"energy_cost": energy, "comfort_cost": comfort}
+    total = energy + comfort
+    if limit is not None:
+        pc = nu * ops.relu(p_total - limit) ** 2
+        terms["pc_cost"] = pc
+        total = total + pc
+    terms["cost"] = total
+    return terms
+
+
+def stage_cost(b: Building, x: Any, u: Any, w: Any, price: Any, lo: Any, hi: Any,
+               limit: Any = None, nu: float = 0.0, ops: Ops = NUMPY) -> Any:
+    """Total stage cost ``c(x_t, u_t, w_t)``; see :func:`cost_terms`."""
+    return cost_terms(b, x, u, w, price, lo, hi, limit, nu, ops)["cost"]
+
+
+# --- the convex twin (paper section 3.3) ------------------------------------
+
+def step_linearized(b: Building, x: Any, u: Any, w: Any, u_bar: Any, T_bar: Any, ops: Ops = NUMPY) -> Any:
+    """Dynamics with ``m_z (T_s - T_z)`` linearised around ``(u_bar, T_bar)``.
+
+    First-order Taylor expansion of the bilinear cooling term around the
+    operating point (previous action ``u_bar``, current temperatures
+    ``T_bar``); the rest of the model is already affine.  Equals
+    :func:`step` at ``u = u_bar, T = T_bar``.
+    """
+    T = zone_temps(b, x, ops)
+    t_s = ops.col(u, N_ZONES)
+    ts_bar = ops.col(u_bar, N_ZONES)
+    cooling = []
+    for z in range(N_ZONES):
+        m_bar, tz_bar = ops.col(u_bar, z), ops.col(T_bar, z)
+        cooling.append(
+            (ts_bar - tz_bar) * ops.col(u, z) + m_bar * (t_s - ts_bar) - m_bar * (T[z] - tz_bar)
+        )
+    return _update(b, x, w, T, cooling, ops)
+
+
+def power_linearized(b: Building, u: Any, w: Any, u_bar: Any, ops: Ops = NUMPY) -> tuple[Any, Any, Any]:
+    """Power with the bilinear ``sum(m) (T_oa - T_s)`` linearised around ``u_bar``.
+
+    ``P_ch = (1/COP) max(m (T_oa - Ts_bar) - m_bar (T_s - Ts_bar), 0)`` is
+    convex (max of an affine function); the fan term ``k1 m^3 + k2`` is already
+    convex for ``m >= 0`` and stays exact.  Equals :func:`power` at ``u_bar``
+    (because ``m_bar >= 0``).
+    """
+    m = total_flow(u, ops)
+    m_bar = total_flow(u_bar, ops)
+    ts_bar = ops.col(u_bar, N_ZONES)
+    lin = m * (ops.col(w, 0) - ts_bar) - m_bar * (ops.col(u, N_ZONES) - ts_bar)
+    p_ch = b.inv_cop * ops.relu(lin)
+    p_fan = b.k1 * m**3 + b.k2
+    return p_ch, p_fan, p_ch + p_fan

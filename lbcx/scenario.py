@@ -1,0 +1,127 @@
+"""A batch of days as arrays, and the one place observations are made.
+
+``Scenario`` holds everything a day needs (exogenous inputs, prices, limits,
+comfort band, initial temperatures) for ``B`` days at once, so the simulator
+and the learners are vectorised over days.  ``Scenario.observe`` builds what a
+controller may see at step ``t`` (paper section 2.5): exact K-step forecasts
+of weather (assumption A.2), the program's information, where RTP is
+forecast by the day-ahead price.  Forecast error, when added, goes there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pandas as pd
+
+from lbcx.building.physics import Building
+from lbcx.data import Inputs
+from lbcx.data.series import STEPS_PER_DAY, stack_days
+from lbcx.programs import Program
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What every controller sees at step ``t`` (batched over days).
+
+    Forecast arrays cover ``k = min(K, steps left in the day)`` steps starting
+    at ``t`` (no wrap-around past the end of the day).
+    """
+
+    t: int
+    x: np.ndarray  # [B, 5] state
+    T: np.ndarray  # [B, 5] zone temperatures
+    u_prev: np.ndarray  # [B, 6] action applied at t-1 (initial action at t=0)
+    w: np.ndarray  # [B, k, 6] outdoor temperature and heat gains
+    price: np.ndarray  # [B, k] price forecast (DAP for RTP)
+    limit: np.ndarray | None  # [B, k] power limit, None if the program has none
+    band_lo: np.ndarray  # [k]
+    band_hi: np.ndarray  # [k]
+    lookahead: int
+    n_steps: int  # steps in the day (the horizon end)
+
+    @property
+    def horizon(self) -> int:
+        return self.w.shape[1]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """``B`` days of one program, steps ``start_step .. start_step + n_steps - 1`` of each."""
+
+    program: str
+    days: tuple[pd.Timestamp, ...]
+    times: pd.DatetimeIndex  # time stamps of the first day's steps (for plots)
+    w: np.ndarray  # [B, N, 6]
+    price: np.ndarray  # [B, N] charged
+    price_forecast: np.ndarray  # [B, N] seen by controllers
+    limit: np.ndarray | None  # [B, N]
+    nu: float
+    band_lo: np.ndarray  # [N]
+    band_hi: np.ndarray  # [N]
+    T0: np.ndarray  # [B, 5]
+
+    @property
+    def n_days(self) -> int:
+        return self.w.shape[0]
+
+    @property
+    def n_steps(self) -> int:
+        return self.w.shape[1]
+
+    def subset(self, idx: Sequence[int] | np.ndarray) -> Scenario:
+        """The scenario restricted to days ``idx`` (in that order)."""
+        idx = np.asarray(idx, dtype=int)
+        return replace(
+            self,
+            days=tuple(self.days[i] for i in idx),
+            w=self.w[idx], price=self.price[idx], price_forecast=self.price_forecast[idx],
+            limit=None if self.limit is None else self.limit[idx], T0=self.T0[idx],
+        )
+
+    def observe(self, building: Building, t: int, x: np.ndarray, u_prev: np.ndarray,
+                lookahead: int) -> Observation:
+        """The observation at step ``t``; the single place forecasts are made."""
+        end = min(t + lookahead, self.n_steps)
+        sl = slice(t, end)
+        T = x * np.array(building.C) + np.array(building.mean_output)
+        return Observation(
+            t=t, x=x, T=T, u_prev=u_prev,
+            w=self.w[:, sl], price=self.price_forecast[:, sl],
+            limit=None if self.limit is None else self.limit[:, sl],
+            band_lo=self.band_lo[sl], band_hi=self.band_hi[sl],
+            lookahead=lookahead, n_steps=self.n_steps,
+        )
+
+
+def make_scenario(
+    inputs: Inputs,
+    program: Program,
+    days: Sequence[pd.Timestamp],
+    start_step: int = 0,
+    n_steps: int = STEPS_PER_DAY,
+    T0: float | Sequence[float] | None = None,
+) -> Scenario:
+    """Build the arrays of ``days`` under ``program``.
+
+    ``start_step``/``n_steps`` cut a window out of each day (tests use short
+    days); ``T0`` overrides the building's initial zone temperatures.
+    """
+    if not 0 <= start_step < STEPS_PER_DAY or not 1 <= n_steps <= STEPS_PER_DAY - start_step:
+        raise ValueError(f"steps window start={start_step}, n={n_steps} does not fit in a day of "
+                         f"{STEPS_PER_DAY} steps")
+    days = tuple(pd.Timestamp(d).normalize() for d in days)
+    sl = slice(start_step, start_step + n_steps)
+    w = stack_days(inputs.exogenous, days, inputs.exogenous_path, "exogenous data")[:, sl]
+    offsets = pd.to_timedelta(np.arange(STEPS_PER_DAY)[sl] * 5, unit="min")
+    stamps = pd.DatetimeIndex([d + o for d in days for o in offsets])
+    prof = program.profiles(stamps, len(days), inputs.prices)
+    t0 = np.asarray(inputs.building.T_init if T0 is None else T0, dtype=float)
+    return Scenario(
+        program=program.name, days=days, times=pd.DatetimeIndex(days[0] + offsets),
+        w=w, price=prof.price, price_forecast=prof.price_forecast, limit=prof.limit, nu=prof.nu,
+        band_lo=inputs.band_lo[sl].copy(), band_hi=inputs.band_hi[sl].copy(),
+        T0=np.broadcast_to(t0, (len(days), 5)).copy(),
+    )

@@ -1,0 +1,128 @@
+"""The closed loop: one engine for every controller, vectorised over days.
+
+At each step the controller gets an observation, its action is clipped to
+the box, the stage cost is charged and the exact bilinear plant steps.
+Everything is recorded in a :class:`Rollout`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+from lbcx.building import physics as phy
+from lbcx.building.physics import ACTION_NAMES, N_ACTIONS, Building
+from lbcx.controllers.base import Controller
+from lbcx.scenario import Scenario
+
+COST_TERMS = ("energy_cost", "comfort_cost", "pc_cost", "cost")
+
+
+@dataclass
+class Rollout:
+    """Per-step record of a closed-loop run over ``B`` days of ``N`` steps."""
+
+    scenario: Scenario
+    x: np.ndarray  # [B, N+1, 5]
+    T: np.ndarray  # [B, N+1, 5]
+    u: np.ndarray  # [B, N, 6] applied (clipped) actions
+    p_chiller: np.ndarray  # [B, N] kW
+    p_fan: np.ndarray
+    p_total: np.ndarray
+    energy_cost: np.ndarray  # [B, N]
+    comfort_cost: np.ndarray
+    pc_cost: np.ndarray
+    cost: np.ndarray
+    controller_time_s: float  # reset + all act calls, for the whole batch
+
+    @property
+    def daily_cost(self) -> np.ndarray:
+        return self.cost.sum(axis=1)
+
+    def trajectories(self) -> pd.DataFrame:
+        """Long table, one row per day and step: temperatures, actions, power, cost terms."""
+        B, N = self.cost.shape
+        sc = self.scenario
+        cols: dict[str, np.ndarray] = {
+            "date": np.repeat([d.strftime("%Y-%m-%d") for d in sc.days], N),
+            "step": np.tile(np.arange(N), B),
+            "time": np.tile(sc.times.strftime("%H:%M"), B),
+        }
+        for z in range(5):
+            cols[f"T_{z + 1}"] = self.T[:, :-1, z].ravel()
+        for i, name in enumerate(ACTION_NAMES):
+            cols[name] = self.u[:, :, i].ravel()
+        for i, name in enumerate(phy.EXO_NAMES):
+            cols[name] = sc.w[:, :, i].ravel()
+        cols["price"] = sc.price.ravel()
+        cols["price_forecast"] = sc.price_forecast.ravel()
+        if sc.limit is not None:
+            cols["limit"] = sc.limit.ravel()
+        cols["band_lo"] = np.tile(sc.band_lo, B)
+        cols["band_hi"] = np.tile(sc.band_hi, B)
+        for name in ("p_chiller", "p_fan", "p_total", *COST_TERMS):
+            cols[name] = getattr(self, name).ravel()
+        return pd.DataFrame(cols)
+
+
+def clip_actions(building: Building, u: np.ndarray, n_days: int) -> np.ndarray:
+    """Check shape and finiteness, then clip to the action box."""
+    u = np.asarray(u, dtype=float)
+    if u.shape != (n_days, N_ACTIONS):
+        raise ValueError(f"controller returned actions of shape {u.shape}, expected {(n_days, N_ACTIONS)}")
+    if not np.all(np.isfinite(u)):
+        raise ValueError("controller returned non-finite actions")
+    return np.clip(u, building.lb, building.ub)
+
+
+def simulate(
+    controller: Controller,
+    scenario: Scenario,
+    building: Building,
+    lookahead: int = 12,
+    progress: bool = False,
+    u_init: np.ndarray | None = None,
+) -> Rollout:
+    """Run ``controller`` in closed loop on the exact plant over every day of ``scenario``.
+
+    ``u_init`` is the action taken to be applied before step 0 (the first
+    linearisation point of convex controllers); default minimum power.
+    """
+    B, N = scenario.n_days, scenario.n_steps
+    x = np.empty((B, N + 1, 5))
+    x[:, 0] = building.state_from_temps(scenario.T0)
+    u = np.empty((B, N, N_ACTIONS))
+    u_prev = np.broadcast_to(building.u_min_power if u_init is None else u_init, (B, N_ACTIONS)).copy()
+    rec = {k: np.zeros((B, N)) for k in ("p_chiller", "p_fan", "p_total", *COST_TERMS)}
+
+    tic = time.perf_counter()
+    controller.reset(scenario)
+    ctrl_time = time.perf_counter() - tic
+
+    steps = tqdm(range(N), desc=f"{getattr(controller, 'name', 'controller')} x {B} days",
+                 disable=not progress, leave=False)
+    for t in steps:
+        obs = scenario.observe(building, t, x[:, t], u_prev, lookahead)
+        tic = time.perf_counter()
+        action = controller.act(obs)
+        ctrl_time += time.perf_counter() - tic
+        ut = clip_actions(building, action, B)
+        w_t = scenario.w[:, t]
+        p_ch, p_fan, p_tot = phy.power(building, ut, w_t)
+        limit = None if scenario.limit is None else scenario.limit[:, t]
+        terms = phy.cost_terms(building, x[:, t], ut, w_t, scenario.price[:, t],
+                               scenario.band_lo[t], scenario.band_hi[t], limit, scenario.nu,
+                               p_total=p_tot)
+        rec["p_chiller"][:, t], rec["p_fan"][:, t], rec["p_total"][:, t] = p_ch, p_fan, p_tot
+        for k in COST_TERMS:
+            if k in terms:
+                rec[k][:, t] = terms[k]
+        u[:, t] = ut
+        x[:, t + 1] = phy.step(building, x[:, t], ut, w_t)
+        u_prev = ut
+    T = x * np.array(building.C) + np.array(building.mean_output)
+    return Rollout(scenario=scenario, x=x, T=T, u=u, controller_time_s=ctrl_time, **rec)
