@@ -1,0 +1,35 @@
+# lbcx developer targets.  `make install && .venv/bin/python run.py`, `make test`.
+PY ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+
+.PHONY: install test test-quick lint bench rbc-search clean
+
+install: $(BIN)/python
+	$(BIN)/pip install --quiet --upgrade pip
+	# torch first, pinned: the CPU build; an unpinned torch pulls a multi-GB CUDA build.
+	$(BIN)/pip install --quiet torch==2.13.0
+	$(BIN)/pip install --quiet -e ".[test]"
+
+$(BIN)/python:
+	$(PY) -m venv $(VENV)
+
+test:
+	$(BIN)/python -m pytest -q
+
+test-quick:
+	$(BIN)/python -m pytest -q -m "not slow"
+
+lint:
+	$(BIN)/ruff check .
+
+# OPT wall time per day beside the paper's, simulator throughput.
+bench:
+	$(BIN)/python -m lbcx.bench
+
+# Grid-search the RBC schedules on the training days (paste the YAML into conf/controller/rbc.yaml).
+rbc-search:
+	$(BIN)/python -m lbcx.tune_rbc
+
+clean:
+	rm -rf .pytest_cache .ruff_cache

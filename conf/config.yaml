@@ -1,0 +1,43 @@
+# lbcx experiment: compose building, DR program, controller (which picks its trainer),
+# lookahead and day selection.  `python run.py controller=opt program=pc lookahead=24`.
+defaults:
+  - building: small_office
+  - program: tou
+  - controller: rbc
+  - _self_
+
+# Forecast lookahead K in 5-minute steps (1..288).
+lookahead: 12
+seed: 0
+# Progress bars on day loops and solves.
+progress: true
+# Compute OPT (the baseline of test/rel_error_vs_opt) when the store has no matching OPT run.
+baseline: true
+
+days:
+  train: {start: "2020-07-01", end: "2020-07-31", limit: null, dates: null}
+  test: {start: "2020-08-01", end: "2020-08-31", limit: null, dates: null}
+  # A window of each day (tests use short days): first step and number of 5-minute steps.
+  start_step: 0
+  n_steps: 288
+
+data:
+  # Folder already holding the upstream files (else they are downloaded into data/).
+  dir: ${oc.env:LBCX_DATA_DIR,null}
+  # A CSV in the upstream exogenous schema (T_oa, Q_solar_1..5) replaces the generated TMY inputs.
+  exogenous_csv: null
+
+mlflow:
+  tracking_uri: ${oc.env:MLFLOW_TRACKING_URI,sqlite:///runs/mlflow.db}
+  experiment: lbcx-${program.name}
+
+hydra:
+  run:
+    dir: runs/hydra/${now:%Y-%m-%d}/${now:%H-%M-%S}-${hydra.job.override_dirname}
+  sweep:
+    dir: runs/hydra/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}-${hydra.job.override_dirname}
+  job:
+    config:
+      override_dirname:
+        exclude_keys: [progress]

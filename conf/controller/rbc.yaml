@@ -1,0 +1,13 @@
+# RBC: rule-based pre-cooling (paper section 3.6).  Schedules per program from
+# `make rbc-search` (grid search on the July training days); set points in C.
+defaults:
+  - /trainer@_global_.trainer: none
+_target_: lbcx.controllers.rbc.RBC
+name: rbc
+program: ${program.name}
+band_width: 0.5
+schedules:
+  # make rbc-search, training cost means: tou 965.06, rtp 1078.68, pc 6205.67 (best of 330 each).
+  tou: {setpoints: [["00:00", 27.5], ["06:00", 20.5], ["12:00", 24.0], ["18:00", 27.5]], p_flow: 0.5, p_temp: 1.0}
+  rtp: {setpoints: [["00:00", 27.5], ["06:00", 23.5], ["12:00", 24.0], ["18:00", 27.5]], p_flow: 0.25, p_temp: 1.0}
+  pc: {setpoints: [["00:00", 27.5], ["06:00", 21.5], ["12:30", 24.0], ["18:00", 27.5]], p_flow: 0.25, p_temp: 1.0}

@@ -1,0 +1,6 @@
+# Replay an action schedule: CSV with date (YYYY-MM-DD), step (0..287), m_1..m_5, T_supply.
+defaults:
+  - /trainer@_global_.trainer: none
+_target_: lbcx.controllers.replay.Replay
+name: replay
+path: ???

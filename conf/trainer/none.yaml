@@ -1,0 +1,2 @@
+# Controllers without offline training select this trainer.
+name: none

@@ -1,0 +1,113 @@
+"""The experiment: config -> data -> scenario -> controller -> simulator -> metrics -> tracker.
+
+``run.py`` is a thin Hydra entry point around :func:`run`; tests call
+:func:`run` with configs from Hydra's compose API.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Any
+
+import pandas as pd
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from lbcx.building.physics import Building
+from lbcx.data import GainsModel, Inputs, load_inputs, select_days
+from lbcx.data.series import STEPS_PER_DAY
+from lbcx.metrics import daily_kpis
+from lbcx.programs import Program
+from lbcx.scenario import Scenario, make_scenario
+from lbcx.simulate import Rollout, simulate
+
+log = logging.getLogger(__name__)
+
+
+class ConfigError(ValueError):
+    """A configuration value that cannot work; the message names the key."""
+
+
+def validate(cfg: DictConfig) -> None:
+    """Refuse bad configs before any work starts, naming the key."""
+    if "_target_" not in cfg.controller:
+        raise ConfigError("controller: missing _target_ (pick one of conf/controller/*.yaml)")
+    if "_target_" not in cfg.program:
+        raise ConfigError("program: missing _target_ (pick one of conf/program/*.yaml)")
+    k = cfg.lookahead
+    if not isinstance(k, int) or not 1 <= k <= STEPS_PER_DAY:
+        raise ConfigError(f"lookahead={k}: must be an integer number of 5-minute steps in 1..{STEPS_PER_DAY}")
+    lo, hi = cfg.building.params.u_min, cfg.building.params.u_max
+    for i, (a, b) in enumerate(zip(lo, hi, strict=True)):
+        if a > b:
+            raise ConfigError(f"building.params.u_min[{i}]={a} > building.params.u_max[{i}]={b}")
+    s, n = cfg.days.start_step, cfg.days.n_steps
+    if not (0 <= s < STEPS_PER_DAY and 1 <= n <= STEPS_PER_DAY - s):
+        raise ConfigError(f"days.start_step={s}, days.n_steps={n}: window does not fit a day of "
+                          f"{STEPS_PER_DAY} steps")
+    if cfg.data.exogenous_csv is not None:
+        from pathlib import Path
+
+        if not Path(cfg.data.exogenous_csv).expanduser().is_file():
+            raise ConfigError(f"data.exogenous_csv={cfg.data.exogenous_csv}: file not found")
+    if cfg.data.dir is not None:
+        from pathlib import Path
+
+        if not Path(cfg.data.dir).is_dir():
+            raise ConfigError(f"data.dir={cfg.data.dir}: not a directory")
+
+
+@dataclass
+class Experiment:
+    """Everything built from one config, before any controller runs."""
+
+    cfg: DictConfig
+    inputs: Inputs
+    program: Program
+    train_days: list[pd.Timestamp]
+    test_days: list[pd.Timestamp]
+
+    @property
+    def building(self) -> Building:
+        return self.inputs.building
+
+    def scenario(self, split: str) -> Scenario:
+        days = self.train_days if split == "train" else self.test_days
+        return make_scenario(self.inputs, self.program, days, self.cfg.days.start_step, self.cfg.days.n_steps)
+
+    def controller(self, cfg: DictConfig | None = None) -> Any:
+        # _partial_: the building is a frozen dataclass, not config; pass it at call time.
+        make = instantiate(cfg if cfg is not None else self.cfg.controller, _partial_=True, _convert_="all")
+        return make(building=self.building)
+
+
+def _days(cfg: DictConfig, split: str, inputs: Inputs) -> list[pd.Timestamp]:
+    sel = cfg.days[split]
+    try:
+        days = select_days(sel.start, sel.end, sel.limit, list(sel.dates) if sel.dates else None,
+                           key=f"days.{split}")
+    except ValueError as err:
+        raise ConfigError(str(err)) from err
+    have = set(inputs.exogenous.index.normalize())
+    missing = [d for d in days if d not in have]
+    if len(missing) == len(days):
+        raise ConfigError(f"days.{split}: the selection matches no day of {inputs.exogenous_path} "
+                          f"({inputs.exogenous.index[0].date()} to {inputs.exogenous.index[-1].date()})")
+    return days
+
+
+def build(cfg: DictConfig) -> Experiment:
+    """Validate the config and load every input."""
+    validate(cfg)
+    gains = GainsModel(**OmegaConf.to_container(cfg.building.gains, resolve=True))
+    params = OmegaConf.to_container(cfg.building.params, resolve=True)
+    inputs = load_inputs(gains, cfg.data.exogenous_csv, params, cfg.data.dir)
+    program = instantiate(cfg.program)
+    return Experiment(cfg, inputs, program, _days(cfg, "train", inputs), _days(cfg, "test", inputs))
+
+
+def evaluate(exp: Experiment, controller: Any, scenario: Scenario) -> tuple[Rollout, pd.DataFrame]:
+    """Closed loop on the exact plant and the per-day KPIs."""
+    rollout = simulate(controller, scenario, exp.building, exp.cfg.lookahead, progress=exp.cfg.progress)
+    return rollout, daily_kpis(rollout, exp.building.dt_h)

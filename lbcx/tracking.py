@@ -1,0 +1,188 @@
+"""MLflow: one run per experiment job, its params, tags, metrics and artifacts.
+
+A run that raises is marked FAILED (mlflow's ``start_run`` context does this
+on any exception); only a run that completed is FINISHED.  The OPT baseline
+of ``test/rel_error_vs_opt`` is looked up in the store by a key of everything
+OPT depends on (program, building, data, test days); when missing it is
+computed first as its own run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import mlflow
+import numpy as np
+import pandas as pd
+from omegaconf import DictConfig, OmegaConf
+
+from lbcx.app import Experiment, build, evaluate
+
+log = logging.getLogger(__name__)
+
+SUMMARY_KPIS = ("cost", "energy_kwh", "discomfort_kh", "peak_kw", "limit_excess_kwh", "time_per_day_s")
+
+
+def _flatten(d: Any, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out.update(_flatten(v, f"{prefix}{k}."))
+    else:
+        out[prefix[:-1]] = d
+    return out
+
+
+def _git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=Path(__file__).parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def baseline_key(cfg: DictConfig, exp: Experiment) -> str:
+    """Hash of what OPT's test cost depends on: program, building, data and test days."""
+    parts = {
+        "program": OmegaConf.to_container(cfg.program, resolve=True),
+        "building": OmegaConf.to_container(cfg.building, resolve=True),
+        "exogenous": exp.inputs.exogenous_path.name,
+        "days": [d.strftime("%Y-%m-%d") for d in exp.test_days],
+        "window": [cfg.days.start_step, cfg.days.n_steps],
+    }
+    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def setup(cfg: DictConfig) -> None:
+    uri = cfg.mlflow.tracking_uri
+    if uri.startswith("sqlite:///"):
+        Path(uri.removeprefix("sqlite:///")).expanduser().parent.mkdir(parents=True, exist_ok=True)
+    mlflow.set_tracking_uri(uri)
+    mlflow.set_experiment(cfg.mlflow.experiment)
+
+
+def find_baseline(key: str) -> float | None:
+    """``test/cost_mean`` of the newest FINISHED OPT run with this baseline key, if any."""
+    runs = mlflow.search_runs(
+        filter_string=f"tags.baseline_key = '{key}' and tags.controller = 'opt' and attributes.status = 'FINISHED'",
+        order_by=["attributes.start_time DESC"], max_results=1,
+    )
+    if len(runs) == 0 or "metrics.test/cost_mean" not in runs:
+        return None
+    return float(runs["metrics.test/cost_mean"].iloc[0])
+
+
+def plot_day(traj: pd.DataFrame, date: str, path: Path, title: str) -> None:
+    """Zone temperatures with the comfort band, controls, and power of one day."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import seaborn as sns
+
+    day = traj[traj["date"] == date].copy()
+    day["hour"] = day["step"] / 12.0
+    sns.set_theme(style="whitegrid")
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.2))
+    temps = day.melt(id_vars="hour", value_vars=[f"T_{z}" for z in range(1, 6)], var_name="zone",
+                     value_name="T")
+    sns.lineplot(temps, x="hour", y="T", hue="zone", ax=axes[0])
+    axes[0].fill_between(day["hour"], day["band_lo"], day["band_hi"], color="green", alpha=0.1,
+                         label="comfort band")
+    axes[0].set(ylabel="zone temperature (C)", title="temperatures")
+    flows = day.melt(id_vars="hour", value_vars=[f"m_{z}" for z in range(1, 6)], var_name="flow",
+                     value_name="kg/s")
+    sns.lineplot(flows, x="hour", y="kg/s", hue="flow", ax=axes[1])
+    ax2 = axes[1].twinx()
+    ax2.plot(day["hour"], day["T_supply"], color="black", ls="--", label="T_supply")
+    ax2.set_ylabel("supply air (C)")
+    ax2.grid(False)
+    axes[1].set(title="controls")
+    power = day.melt(id_vars="hour", value_vars=["p_chiller", "p_fan", "p_total"], var_name="power",
+                     value_name="kW")
+    sns.lineplot(power, x="hour", y="kW", hue="power", ax=axes[2])
+    if "limit" in day:
+        axes[2].plot(day["hour"], day["limit"], color="red", ls=":", label="limit")
+    axes[2].set(title="power")
+    for ax in axes:
+        ax.set_xlabel("hour of day")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str,
+                   baseline: float | None) -> dict[str, Any]:
+    """One tracked run: train (learners), test, log everything; returns the summary row."""
+    cfg = exp.cfg
+    name = controller_cfg.name
+    full = OmegaConf.to_container(cfg, resolve=True)
+    full["controller"] = OmegaConf.to_container(controller_cfg, resolve=True)
+    run_name = f"{name}-{cfg.program.name}-K{cfg.lookahead}"
+    with mlflow.start_run(run_name=run_name) as run:
+        mlflow.set_tags({"controller": name, "program": cfg.program.name, "lookahead": cfg.lookahead,
+                         "git_commit": _git_commit(), "baseline_key": key, "seed": cfg.seed})
+        params = {k: str(v)[:500] for k, v in _flatten(full).items() if not k.startswith("hydra")}
+        mlflow.log_params(params)
+        mlflow.log_text(OmegaConf.to_yaml(OmegaConf.create(full)), "config.yaml")
+        controller = exp.controller(controller_cfg)
+        tic = time.perf_counter()
+        if hasattr(controller, "fit"):
+            controller.fit(exp.scenario("train"), mlflow)
+        train_s = time.perf_counter() - tic
+        rollout, daily = evaluate(exp, controller, exp.scenario("test"))
+        cost_mean = float(daily["cost"].mean())
+        ref = cost_mean if name == "opt" else baseline
+        rel = (cost_mean - ref) / ref if ref else float("nan")
+        daily["rel_error_vs_opt"] = rel
+        metrics = {
+            "test/cost_mean": cost_mean,
+            "test/rel_error_vs_opt": rel,
+            "test/energy_kwh_mean": float(daily["energy_kwh"].mean()),
+            "test/discomfort_kh_mean": float(daily["discomfort_kh"].mean()),
+            "test/peak_kw_mean": float(daily["peak_kw"].mean()),
+            "test/limit_excess_kwh_mean": float(daily["limit_excess_kwh"].mean()),
+            "test/time_per_day_s": float(daily["time_per_day_s"].mean()),
+            "train/time_s": train_s,
+        }
+        mlflow.log_metrics({k: v for k, v in metrics.items() if np.isfinite(v)})
+        traj = rollout.trajectories()
+        hottest = daily.loc[daily["mean_T_oa"].idxmax(), "date"]
+        with tempfile.TemporaryDirectory() as tmp:
+            tmp_path = Path(tmp)
+            daily.to_csv(tmp_path / "daily.csv", index=False)
+            traj.to_parquet(tmp_path / "trajectories.parquet", index=False)
+            plot_day(traj, hottest, tmp_path / "hottest_day.png",
+                     f"{run_name} on the hottest test day {hottest} (cost {daily.set_index('date').loc[hottest, 'cost']:.1f})")
+            if getattr(controller, "stats", None):
+                pd.DataFrame(controller.stats).to_csv(tmp_path / "solver_stats.csv", index=False)
+            mlflow.log_artifacts(tmp, artifact_path=None)
+        return {"run_id": run.info.run_id, "controller": name, "program": cfg.program.name,
+                "lookahead": cfg.lookahead, "rel_error_vs_opt": rel,
+                **{f"{k}_mean": float(daily[k].mean()) for k in SUMMARY_KPIS}}
+
+
+def run(cfg: DictConfig) -> pd.DataFrame:
+    """The app: validate, load, compute the OPT baseline if missing, run the controller."""
+    exp = build(cfg)
+    setup(cfg)
+    key = baseline_key(cfg, exp)
+    rows = []
+    baseline = find_baseline(key)
+    if baseline is None and cfg.baseline and cfg.controller.name != "opt":
+        opt_cfg = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "controller" / "opt.yaml")
+        opt_cfg.pop("defaults", None)
+        opt_cfg.progress = cfg.progress
+        log.info("no OPT baseline for this program/data/days in the store: computing it first")
+        rows.append(run_controller(exp, opt_cfg, key, None))
+        baseline = rows[-1]["cost_mean"]
+    rows.append(run_controller(exp, cfg.controller, key, baseline))
+    return pd.DataFrame(rows)

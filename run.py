@@ -1,0 +1,25 @@
+"""lbcx experiment entry point (Hydra app).
+
+    python run.py                                   # RBC vs OPT on TOU, 31 August test days
+    python run.py controller=opt program=pc
+    python run.py -m controller=rbc,opt program=tou,rtp,pc
+
+Results go to the MLflow store (default sqlite:///runs/mlflow.db):
+    mlflow ui --backend-store-uri sqlite:///runs/mlflow.db
+"""
+
+import hydra
+from omegaconf import DictConfig
+
+
+@hydra.main(version_base="1.3", config_path="conf", config_name="config")
+def main(cfg: DictConfig) -> None:
+    from lbcx.tracking import run
+
+    table = run(cfg)
+    with __import__("pandas").option_context("display.width", 160, "display.max_columns", 20):
+        print(table.drop(columns="run_id").round(4).to_string(index=False))
+
+
+if __name__ == "__main__":
+    main()
