@@ -25,7 +25,7 @@ lint:
 
 # OPT wall time per day beside the paper's, simulator throughput.
 bench:
-	$(BIN)/python -m lbcx.bench
+	$(BIN)/python -m lbcx.bench $(BENCH_ARGS)
 
 # Grid-search the RBC schedules on the training days (paste the YAML into conf/controller/rbc.yaml).
 rbc-search:

@@ -160,8 +160,9 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str,
             tmp_path = Path(tmp)
             daily.to_csv(tmp_path / "daily.csv", index=False)
             traj.to_parquet(tmp_path / "trajectories.parquet", index=False)
+            hot_cost = daily.set_index("date").loc[hottest, "cost"]
             plot_day(traj, hottest, tmp_path / "hottest_day.png",
-                     f"{run_name} on the hottest test day {hottest} (cost {daily.set_index('date').loc[hottest, 'cost']:.1f})")
+                     f"{run_name} on the hottest test day {hottest} (cost {hot_cost:.1f})")
             if getattr(controller, "stats", None):
                 pd.DataFrame(controller.stats).to_csv(tmp_path / "solver_stats.csv", index=False)
             mlflow.log_artifacts(tmp, artifact_path=None)

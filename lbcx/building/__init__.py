@@ -20,7 +20,22 @@ from lbcx.building.physics import (
 )
 
 __all__ = [
-    "ACTION_NAMES", "EXO_NAMES", "N_ACTIONS", "N_EXO", "N_ZONES", "NUMPY", "Building", "Ops",
-    "band_deviation", "cost_terms", "get_ops", "power", "power_linearized", "stage_cost", "step",
-    "step_linearized", "temps", "zone_temps",
+    "ACTION_NAMES",
+    "EXO_NAMES",
+    "NUMPY",
+    "N_ACTIONS",
+    "N_EXO",
+    "N_ZONES",
+    "Building",
+    "Ops",
+    "band_deviation",
+    "cost_terms",
+    "get_ops",
+    "power",
+    "power_linearized",
+    "stage_cost",
+    "step",
+    "step_linearized",
+    "temps",
+    "zone_temps",
 ]

@@ -106,7 +106,7 @@ class Building:
     @property
     def u_min_power(self) -> np.ndarray:
         """Minimum-power action: minimum flows, warmest supply air."""
-        return np.array(self.u_min[:N_ZONES] + (self.u_max[N_ZONES],))
+        return np.array((*self.u_min[:N_ZONES], self.u_max[N_ZONES]))
 
     def state_from_temps(self, T: np.ndarray) -> np.ndarray:
         return (np.asarray(T, dtype=float) - np.array(self.mean_output)) / np.array(self.C)

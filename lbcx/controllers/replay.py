@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from lbcx.building.physics import ACTION_NAMES
+from lbcx.building.physics import ACTION_NAMES, Building
 from lbcx.data.fetch import DataError
 from lbcx.scenario import Observation, Scenario
 
@@ -55,6 +55,7 @@ class Replay:
     """Plays back the actions of a schedule CSV for the scenario's days."""
 
     path: str
+    building: Building | None = None  # unused: the plant clips; kept for the common constructor
     name: str = "replay"
     _plan: np.ndarray | None = field(default=None, init=False, repr=False)
 

@@ -100,11 +100,11 @@ _NUMPY_GLOBALS = {
 class _NumpyOnlyUnpickler(pickle.Unpickler):
     """Admit only numpy's array reconstruction globals; refuse anything else."""
 
-    def __init__(self, file, path: Path) -> None:  # noqa: ANN001 - a binary file object
+    def __init__(self, file, path: Path) -> None:
         super().__init__(file)
         self._path = path
 
-    def find_class(self, module: str, name: str):  # noqa: ANN201
+    def find_class(self, module: str, name: str):
         if (module, name) in _NUMPY_GLOBALS:
             # numpy 2 renamed numpy.core to numpy._core; either spelling loads.
             if module.startswith("numpy.core"):

@@ -1,0 +1,44 @@
+"""Shared fixtures: the mirrored upstream data (LBCX_DATA_DIR) and short scenarios."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+_default = ROOT.parent / "shared" / "data" / "nrel-lbc"
+if not os.environ.get("LBCX_DATA_DIR") and _default.is_dir():
+    os.environ["LBCX_DATA_DIR"] = str(_default)
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+@pytest.fixture(scope="session")
+def inputs():
+    from lbcx.data import load_inputs
+
+    return load_inputs()
+
+
+@pytest.fixture(scope="session")
+def building(inputs):
+    return inputs.building
+
+
+@pytest.fixture(scope="session")
+def model():
+    from lbcx.data.fetch import fetch, load_model
+
+    return load_model(fetch("models.p"))
+
+
+@pytest.fixture(scope="session")
+def short_tou(inputs):
+    """Two August days, 10:00-14:00 (48 steps): crosses the TOU peak at 12:00."""
+    from lbcx.data import select_days
+    from lbcx.programs import TOU
+    from lbcx.scenario import make_scenario
+
+    return make_scenario(inputs, TOU(), select_days("2020-08-03", "2020-08-04"), start_step=120, n_steps=48,
+                         T0=24.0)

@@ -1,0 +1,110 @@
+"""The Hydra app and MLflow tracking, on short days in a temporary store."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import mlflow
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.errors import ConfigCompositionException, MissingConfigException
+
+from lbcx.app import ConfigError, build
+from lbcx.tracking import run
+
+ROOT = Path(__file__).resolve().parents[1]
+SHORT = ["days.test.limit=1", "days.train.limit=1", "days.start_step=120", "days.n_steps=24", "progress=false"]
+
+
+def cfg_of(*overrides: str):
+    with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
+        return compose("config", overrides=list(overrides))
+
+
+@pytest.mark.parametrize("group,options", [("program", ["tou", "rtp", "pc"]),
+                                           ("controller", ["opt", "rbc", "replay", "constant"])])
+def test_every_group_composes(group, options):
+    for opt in options:
+        cfg = cfg_of(f"{group}={opt}", "lookahead=3")
+        assert cfg[group].name == opt and cfg.lookahead == 3
+        assert cfg.trainer.name == "none"  # each controller picks its trainer
+
+
+@pytest.mark.parametrize(
+    ("overrides", "error", "message"),
+    [
+        (["controller=nope"], MissingConfigException, "controller/nope"),
+        (["program=nope"], MissingConfigException, "program/nope"),
+        (["lookahed=3"], ConfigCompositionException, "lookahed"),
+        (["lookahead=0"], ConfigError, "lookahead=0"),
+        (["lookahead=289"], ConfigError, "lookahead=289"),
+        (["building.params.u_min.5=17.0"], ConfigError,
+         r"building.params.u_min\[5\]=17.0 > building.params.u_max\[5\]"),
+        (["days.test.start=2021-08-01", "days.test.end=2021-08-03"], ConfigError,
+         "days.test: the selection matches no day"),
+        (["days.test.start=2020-08-05", "days.test.end=2020-08-01"], ConfigError, "days.test: the selection"),
+        (["data.exogenous_csv=/no/such.csv"], ConfigError, "data.exogenous_csv=/no/such.csv: file not found"),
+        (["data.dir=/no/such/dir"], ConfigError, "data.dir=/no/such/dir: not a directory"),
+    ],
+)
+def test_config_errors_name_the_key(overrides, error, message):
+    with pytest.raises(error, match=message):
+        build(cfg_of(*overrides))
+
+
+@pytest.fixture
+def store(tmp_path, monkeypatch):
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    monkeypatch.chdir(tmp_path)
+    return uri
+
+
+def _runs(uri, program="tou"):
+    mlflow.set_tracking_uri(uri)
+    return mlflow.search_runs(experiment_names=[f"lbcx-{program}"])
+
+
+def test_run_logs_everything_and_reuses_the_baseline(store):
+    table = run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}"))
+    assert list(table["controller"]) == ["opt", "rbc"]  # the missing OPT baseline came first
+    runs = _runs(store)
+    assert set(runs["status"]) == {"FINISHED"} and len(runs) == 2
+    rbc = runs[runs["tags.controller"] == "rbc"].iloc[0]
+    opt = runs[runs["tags.controller"] == "opt"].iloc[0]
+    for m in ("cost_mean", "rel_error_vs_opt", "energy_kwh_mean", "discomfort_kh_mean", "peak_kw_mean",
+              "time_per_day_s"):
+        assert f"metrics.test/{m}" in runs and rbc[f"metrics.test/{m}"] == rbc[f"metrics.test/{m}"]
+    assert "metrics.train/time_s" in runs
+    rel = (rbc["metrics.test/cost_mean"] - opt["metrics.test/cost_mean"]) / opt["metrics.test/cost_mean"]
+    assert rbc["metrics.test/rel_error_vs_opt"] == pytest.approx(rel)
+    assert rel > 0  # OPT is no worse than RBC
+    assert rbc["tags.program"] == "tou" and rbc["tags.lookahead"] == "12" and len(rbc["tags.git_commit"]) > 0
+    assert rbc["params.controller._target_"] == "lbcx.controllers.rbc.RBC"
+    arts = {a.path for a in mlflow.MlflowClient().list_artifacts(rbc["run_id"])}
+    assert {"config.yaml", "daily.csv", "trajectories.parquet", "hottest_day.png"} <= arts
+    # A second run finds the OPT baseline in the store instead of recomputing it.
+    table2 = run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}", "controller=constant"))
+    assert list(table2["controller"]) == ["constant"]
+    assert len(_runs(store)) == 3
+
+
+def test_failed_run_is_marked_failed(store, tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("date,step,m_1,m_2,m_3,m_4,m_5,T_supply\n2020-08-01,0,1,1,1,1,1,12\n")
+    with pytest.raises(Exception, match="no action for date"):
+        run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}", "controller=replay", f"controller.path={bad}",
+                   "baseline=false"))
+    runs = _runs(store)
+    assert list(runs["status"]) == ["FAILED"]
+
+
+@pytest.mark.slow
+def test_multirun_two_jobs(store, tmp_path):
+    cmd = [sys.executable, str(ROOT / "run.py"), "-m", "controller=rbc,constant", *SHORT,
+           f"mlflow.tracking_uri={store}", "baseline=false", f"hydra.sweep.dir={tmp_path}/sweep"]
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    runs = _runs(store)
+    assert sorted(runs["tags.controller"]) == ["constant", "rbc"] and set(runs["status"]) == {"FINISHED"}

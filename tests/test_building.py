@@ -1,0 +1,126 @@
+"""The physics: hand-computed steps, backend agreement, the convex twin."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+import torch
+
+from lbcx.building import get_ops
+from lbcx.building import physics as phy
+
+X = np.array([0.5, -1.0, 1.5, -0.2, 0.3])
+U = np.array([0.5, 1.0, 1.5, 2.0, 2.5, 13.0])
+W = np.array([30.0, 1.0, 2.0, 3.0, 4.0, 5.0])
+
+
+def test_model_matches_source_md(model, building):
+    # Values printed in SOURCE.md of the mirror.
+    assert np.allclose(model["mean_output"], 25.604)
+    assert list(model["u_neighbor"]) == [4, 4, 3, 2, 2]
+    assert np.allclose(model["hvac_parameters"], [1 / 3, 0.0076, 4.8865], atol=1e-4)
+    assert building.dt_h == pytest.approx(1 / 12)
+    assert building.u_min == (0.22, 0.22, 0.22, 0.22, 0.32, 10.0)
+    assert building.u_max == (2.2, 2.2, 2.2, 2.2, 3.2, 16.0)
+
+
+def test_step_by_hand(model, building):
+    A, B, mean, nbr = model["A"], model["B"], model["mean_output"], model["u_neighbor"]
+    T = X + mean
+    expected = np.empty(5)
+    for z in range(5):
+        expected[z] = (A[z] * X[z] + B[0, z] * (W[0] - T[z]) + B[1, z] * U[z] * (U[5] - T[z])
+                       + B[2, z] * (T[nbr[z]] - T[z]) + B[3, z] * W[1 + z])
+    got = phy.step(building, X, U, W)
+    assert np.allclose(got, expected, rtol=0, atol=1e-14)
+    # Zone 1 spelled out in numbers: A=0.9961, B[:,0] = (0.0027886, 0.01273, 0.0080364, 0.015767),
+    # T_1 = 26.104, T_5 = 25.904.
+    z1 = (0.9961 * 0.5 + 0.0027886 * (30 - 26.104) + 0.01273 * 0.5 * (13 - 26.104)
+          + 0.0080364 * (25.904 - 26.104) + 0.015767 * 1.0)
+    assert got[0] == pytest.approx(z1, abs=1e-12)
+
+
+def test_power_and_cost_by_hand(building):
+    assert U[:5].sum() == 7.5  # kg/s
+    p_ch, p_fan, p = phy.power(building, U, W)
+    assert p_ch == pytest.approx(building.inv_cop * 7.5 * (30 - 13))
+    assert p_fan == pytest.approx(0.0076 * 7.5**3 + 4.8865)
+    assert p == pytest.approx(p_ch + p_fan)
+    # Supply air warmer than outdoor air: no chiller power.
+    w_cold = W.copy()
+    w_cold[0] = 12.0
+    assert phy.power(building, U, w_cold)[0] == 0.0
+    # Stage cost: T = X + 25.604 = [26.104, 24.604, 27.104, 25.404, 25.904] against band [20, 24.5].
+    T = X + 25.604
+    over = np.maximum(T - 24.5, 0)
+    terms = phy.cost_terms(building, X, U, W, price=10.0, lo=20.0, hi=24.5, limit=15.0, nu=10.0)
+    assert terms["energy_cost"] == pytest.approx(10.0 * p / 12)
+    assert terms["comfort_cost"] == pytest.approx(10.0 * (over**2).sum())
+    assert terms["pc_cost"] == pytest.approx(10.0 * (p - 15.0) ** 2)
+    assert terms["cost"] == pytest.approx(terms["energy_cost"] + terms["comfort_cost"] + terms["pc_cost"])
+    # Below the band counts too; inside the band costs nothing.
+    lo_terms = phy.cost_terms(building, X, U, W, price=1.0, lo=26.5, hi=28.0)
+    assert lo_terms["comfort_cost"] == pytest.approx(10.0 * (np.maximum(26.5 - T, 0) ** 2).sum())
+    assert phy.cost_terms(building, X, U, W, 1.0, 16.0, 28.0)["comfort_cost"] == 0.0
+    assert "pc_cost" not in lo_terms
+
+
+def _casadi_eval(building, f):
+    xs, us, ws = ca.SX.sym("x", 5), ca.SX.sym("u", 6), ca.SX.sym("w", 6)
+    fn = ca.Function("f", [xs, us, ws], [f(xs, us, ws, get_ops("casadi"))])
+    return np.array(fn(X, U, W)).ravel()
+
+
+def _torch_eval(f):
+    t = [torch.tensor(a, dtype=torch.float64)[None] for a in (X, U, W)]
+    return f(*t, get_ops("torch")).detach().numpy().ravel()
+
+
+@pytest.mark.parametrize("w_oa", [30.0, 14.0])
+def test_backends_agree(building, w_oa):
+    W[0] = w_oa
+
+    def step(x, u, w, ops):
+        return phy.step(building, x, u, w, ops)
+
+    def cost(x, u, w, ops):
+        return phy.stage_cost(building, x, u, w, 10.0, 20.0, 24.5, 15.0, 10.0, ops)
+
+    try:
+        for f in (step, cost):
+            ref = np.atleast_1d(f(X, U, W, get_ops("numpy")))
+            assert np.allclose(_torch_eval(f), ref, rtol=0, atol=1e-9)
+            assert np.allclose(_casadi_eval(building, f), ref, rtol=0, atol=1e-9)
+    finally:
+        W[0] = 30.0
+
+
+def test_torch_is_batched_and_differentiable(building):
+    x = torch.tensor(np.tile(X, (3, 1)), requires_grad=True)
+    u = torch.tensor(np.tile(U, (3, 1)), requires_grad=True)
+    w = torch.tensor(np.tile(W, (3, 1)))
+    c = phy.stage_cost(building, phy.step(building, x, u, w, get_ops("torch")), u, w, 1.0, 20.0, 24.5,
+                       ops=get_ops("torch"))
+    assert c.shape == (3,)
+    c.sum().backward()
+    assert torch.isfinite(u.grad).all() and u.grad.abs().sum() > 0
+
+
+def test_convex_twin_equals_exact_at_linearisation_point(building):
+    T_bar = X * np.array(building.C) + np.array(building.mean_output)
+    assert np.allclose(phy.step_linearized(building, X, U, W, U, T_bar), phy.step(building, X, U, W), atol=1e-13)
+    assert np.allclose(phy.power_linearized(building, U, W, U), phy.power(building, U, W), atol=1e-12)
+    # First order: the error of a small perturbation is second order.
+    du = np.array([0.01, -0.01, 0.02, 0.0, 0.01, 0.05])
+    exact = phy.step(building, X, U + du, W)
+    lin = phy.step_linearized(building, X, U + du, W, U, T_bar)
+    assert np.abs(exact - lin).max() < 1e-4
+    # Away from the point the twin differs (it is not the exact model).
+    far = U + np.array([1.0, 1.0, 0.5, 0.0, 0.5, -2.0])
+    assert np.abs(phy.step(building, X, far, W) - phy.step_linearized(building, X, far, W, U, T_bar)).max() > 1e-3
+
+
+def test_building_rejects_bad_bounds(model):
+    with pytest.raises(ValueError, match="u_min > u_max for T_supply"):
+        phy.Building.from_model(model, u_min=[0.22] * 4 + [0.32, 17.0])

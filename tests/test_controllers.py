@@ -1,0 +1,115 @@
+"""OPT, RBC, replay and the simulator on short days."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lbcx.building import physics as phy
+from lbcx.controllers.constant import Constant
+from lbcx.controllers.opt import OPT
+from lbcx.controllers.rbc import RBC, grid_search, setpoint_profile
+from lbcx.controllers.replay import Replay, write_schedule
+from lbcx.data import DataError
+from lbcx.metrics import daily_kpis
+from lbcx.simulate import simulate
+
+
+class RandomSchedule:
+    name = "random"
+
+    def __init__(self, building, seed=0):
+        self.rng = np.random.default_rng(seed)
+        self.b = building
+
+    def reset(self, scenario):
+        pass
+
+    def act(self, obs):
+        return self.rng.uniform(self.b.lb, self.b.ub, size=(obs.T.shape[0], 6))
+
+
+@pytest.fixture(scope="module")
+def opt_run(short_tou, building):
+    opt = OPT(building, progress=False)
+    return opt, simulate(opt, short_tou, building)
+
+
+def test_opt_converges_and_matches_its_objective(opt_run):
+    opt, r = opt_run
+    assert all(s["success"] for s in opt.stats)
+    # The plan's NLP objective is the simulated cost of the same day on the exact plant.
+    assert np.allclose(r.daily_cost, [s["objective"] for s in opt.stats], rtol=1e-7)
+
+
+def test_opt_beats_rbc_random_and_idle(opt_run, short_tou, building):
+    _, r = opt_run
+    rbc = RBC(building, "tou", {"tou": {"setpoints": [["00:00", 24.0], ["10:00", 21.0], ["12:00", 24.0]]}})
+    for ctrl in (rbc, RandomSchedule(building), Constant(building, "min_power"), Constant(building, "max_cooling")):
+        other = simulate(ctrl, short_tou, building).daily_cost
+        assert np.all(r.daily_cost < other - 1e-6), ctrl.name
+
+
+def test_opt_is_locally_optimal(opt_run, short_tou, building):
+    """No feasible perturbation of the plan lowers the cost (first-order check)."""
+    _, r = opt_run
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        du = rng.normal(scale=0.02, size=r.u.shape) * (building.ub - building.lb)
+        u2 = np.clip(r.u + du, building.lb, building.ub)
+
+        class Fixed:
+            name = "perturbed"
+
+            def reset(self, sc):
+                pass
+
+            def act(self, obs, u2=u2):
+                return u2[:, obs.t]
+
+        assert np.all(simulate(Fixed(), short_tou, building).daily_cost >= r.daily_cost - 1e-6)
+
+
+def test_replay_of_opt_reproduces_its_cost(opt_run, short_tou, building, tmp_path):
+    _, r = opt_run
+    path = tmp_path / "opt.csv"
+    write_schedule(path, short_tou, r.u)
+    again = simulate(Replay(str(path)), short_tou, building)
+    assert np.allclose(again.daily_cost, r.daily_cost, rtol=1e-9)
+
+
+def test_replay_errors(tmp_path, short_tou):
+    path = tmp_path / "s.csv"
+    path.write_text("date,step,m_1,m_2,m_3,m_4,m_5\n2020-08-03,0,1,1,1,1,1\n")
+    with pytest.raises(DataError, match=r"s.csv: column 'T_supply' missing"):
+        Replay(str(path))
+    path.write_text("date,step,m_1,m_2,m_3,m_4,m_5,T_supply\n2020-08-03,120,1,1,1,1,1,12\n")
+    with pytest.raises(DataError, match=r"s.csv: no action for date 2020-08-03 at 47 steps \(first step 121\)"):
+        Replay(str(path)).reset(short_tou)
+    path.write_text("date,step,m_1,m_2,m_3,m_4,m_5,T_supply\n2020-08-03,300,1,1,1,1,1,12\n")
+    with pytest.raises(DataError, match=r"column 'step' must hold integers 0..287"):
+        Replay(str(path))
+
+
+def test_simulator_clips_and_conserves(short_tou, building):
+    big = Constant(building, [5.0, 5.0, 5.0, 5.0, 5.0, 0.0])
+    r = simulate(big, short_tou, building)
+    assert np.allclose(r.u[:, :, :5].max(axis=(0, 1)), building.ub[:5])
+    assert np.allclose(r.u[:, :, 5], building.lb[5])
+    # Conservation: the recorded trajectory is the model's, and the cost is the sum of its terms.
+    x1 = phy.step(building, r.x[:, 0], r.u[:, 0], short_tou.w[:, 0])
+    assert np.allclose(r.x[:, 1], x1)
+    assert np.allclose(r.cost, r.energy_cost + r.comfort_cost + r.pc_cost)
+    k = daily_kpis(r, building.dt_h)
+    assert np.allclose(k["energy_kwh"], r.p_total.sum(1) / 12)
+    assert np.allclose(k["cost"], r.daily_cost)
+
+
+def test_rbc_rule_and_grid_search(short_tou, building):
+    sp = setpoint_profile([["00:00", 27.5], ["10:30", 21.0], ["12:00", 24.0]], short_tou.times)
+    assert sp[0] == 27.5 and sp[6] == 21.0 and sp[24] == 24.0  # 10:00, 10:30, 12:00
+    best, table = grid_search(building, short_tou, "12:00", progress=False)
+    assert len(table) > 10 and table["cost_mean"].min() == pytest.approx(
+        simulate(RBC(building, "tou", {"tou": best}), short_tou, building).daily_cost.mean())
+    with pytest.raises(ValueError, match=r"controller\.schedules has no entry for program 'pc'"):
+        RBC(building, "pc", {"tou": best})

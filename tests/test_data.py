@@ -1,0 +1,138 @@
+"""Data: fetching, hashes, safe unpickling, validation of every input file."""
+
+from __future__ import annotations
+
+import os
+import pickle
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from lbcx.data import DataError, select_days
+from lbcx.data.fetch import fetch, load_model, safe_unpickle
+from lbcx.data.series import load_exogenous
+from lbcx.data.weather import GainsModel, generate
+
+
+def test_fetch_uses_data_dir_and_checks_hash(tmp_path, monkeypatch):
+    src = fetch("comfort-band.csv")
+    assert src.resolve().parent == Path(os.environ["LBCX_DATA_DIR"]).resolve()
+    bad = tmp_path / "comfort-band.csv"
+    bad.write_text(src.read_text().replace("28.0", "29.0", 1))
+    with pytest.raises(DataError, match=r"comfort-band.csv: sha256 .* does not match"):
+        fetch("comfort-band.csv", tmp_path)
+
+
+def test_missing_file_without_network_names_the_file(tmp_path, monkeypatch):
+    monkeypatch.setenv("LBCX_CACHE_DIR", str(tmp_path / "cache"))
+    import importlib
+
+    fetch_module = importlib.import_module("lbcx.data.fetch")
+    monkeypatch.setattr(fetch_module, "BASE_URL", "http://127.0.0.1:9/")  # nothing listens there
+    with pytest.raises(DataError, match=r"models.p: not found in LBCX_DATA_DIR .* downloading"):
+        fetch("models.p", tmp_path)
+
+
+class Evil:
+    def __reduce__(self):
+        return (os.system, ("echo pwned",))
+
+
+def test_unsafe_pickle_is_refused(tmp_path):
+    path = tmp_path / "models.p"
+    path.write_bytes(pickle.dumps({"A": Evil()}))
+    with pytest.raises(DataError, match=r"models.p: the pickle asks for posix.system"):
+        safe_unpickle(path)
+
+
+def test_model_shapes_validated(tmp_path, model):
+    bad = dict(model)
+    bad["B"] = np.zeros((5, 5))
+    path = tmp_path / "models.p"
+    path.write_bytes(pickle.dumps(bad))
+    with pytest.raises(DataError, match=r"key 'B' has shape \(5, 5\), expected \(4, 5\)"):
+        load_model(path)
+    del bad["B"]
+    path.write_bytes(pickle.dumps(bad))
+    with pytest.raises(DataError, match="key 'B' missing"):
+        load_model(path)
+
+
+@pytest.fixture
+def exo_csv(tmp_path, inputs):
+    """Three days of the generated inputs as a user CSV."""
+    df = inputs.exogenous.loc["2020-08-01":"2020-08-03"].copy()
+    path = tmp_path / "exo.csv"
+    df.to_csv(path)
+    return df, path
+
+
+def test_user_csv_roundtrip(exo_csv):
+    df, path = exo_csv
+    got = load_exogenous(path)
+    assert got.shape == (3 * 288, 6)
+    assert np.allclose(got.to_numpy(), df.to_numpy())
+
+
+@pytest.mark.parametrize(
+    ("mutate", "message"),
+    [
+        (lambda d: d.drop(columns="Q_solar_3"), r"exo.csv: column 'Q_solar_3' missing"),
+        (lambda d: d.assign(T_oa=d["T_oa"].where(d.index != d.index[10])), r"exo.csv: column 'T_oa' has 1 missing"),
+        (lambda d: d.drop(index=d.index[100:103]), r"exo.csv: index gap of 0 days 00:20:00"),
+        (lambda d: d.iloc[::2], r"exo.csv: index gap of 0 days 00:10:00"),
+        (lambda d: d.set_axis(pd.date_range("2020-08-01", periods=len(d), freq="7min")), r"exo.csv: index step of"),
+    ],
+)
+def test_bad_user_csv(exo_csv, mutate, message):
+    df, path = exo_csv
+    mutate(df).to_csv(path)
+    with pytest.raises(DataError, match=message):
+        load_exogenous(path)
+
+
+def test_too_few_days_names_file(exo_csv, inputs):
+    from lbcx.data import Inputs
+    from lbcx.programs import TOU
+    from lbcx.scenario import make_scenario
+
+    _, path = exo_csv
+    short = Inputs(inputs.building, inputs.prices, load_exogenous(path), path, inputs.band_lo, inputs.band_hi)
+    with pytest.raises(DataError, match=r"exo.csv: exogenous data covers 0 of the 288 steps of 2020-08-04"):
+        make_scenario(short, TOU(), select_days("2020-08-03", "2020-08-05"))
+
+
+def test_generated_weather_is_real_and_sane():
+    df = generate(GainsModel(), "2020-08-01", "2020-08-03")
+    assert list(df.columns) == ["T_oa", "Q_solar_1", "Q_solar_2", "Q_solar_3", "Q_solar_4", "Q_solar_5"]
+    assert len(df) == 2 * 288 and (df.index.to_series().diff().iloc[1:] == pd.Timedelta("5min")).all()
+    assert 10 < df["T_oa"].min() < df["T_oa"].max() < 40
+    night, noon = df.between_time("02:00", "03:00"), df.between_time("12:00", "13:00")
+    # Core zone (no glazing) only sees internal gains; the south facade gains sun around noon.
+    assert np.allclose(night["Q_solar_5"], 149.66 * (0.4 * 10.76 + 0.05 * 10.76) / 1000, rtol=1e-6)
+    assert (noon["Q_solar_1"] > night["Q_solar_1"].max() + 1.0).all()
+    # East facade gets morning sun, west facade afternoon sun.
+    morning, evening = df.between_time("08:00", "09:00").mean(), df.between_time("16:00", "17:00").mean()
+    assert morning["Q_solar_2"] > evening["Q_solar_2"] and evening["Q_solar_4"] > morning["Q_solar_4"]
+
+
+def test_select_days_errors():
+    assert len(select_days("2020-07-01", "2020-07-31")) == 31
+    assert len(select_days("2020-07-01", "2020-07-31", limit=3)) == 3
+    with pytest.raises(ValueError, match="matches no day"):
+        select_days("2020-08-05", "2020-08-01")
+
+
+def test_cache_is_reused(tmp_path, monkeypatch):
+    from lbcx.data.weather import cached_exogenous
+
+    g = GainsModel()
+    p1 = cached_exogenous(g, "2020-08-01", "2020-08-02", tmp_path)
+    mtime = p1.stat().st_mtime_ns
+    assert cached_exogenous(g, "2020-08-01", "2020-08-02", tmp_path) == p1 and p1.stat().st_mtime_ns == mtime
+    p2 = cached_exogenous(GainsModel(shgc=0.5), "2020-08-01", "2020-08-02", tmp_path)
+    assert p2 != p1
+    shutil.rmtree(tmp_path)
