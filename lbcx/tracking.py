@@ -61,11 +61,19 @@ def baseline_key(cfg: DictConfig, exp: Experiment) -> str:
 
 
 def setup(cfg: DictConfig) -> None:
-    uri = cfg.mlflow.tracking_uri
+    """Point MLflow at the store; artifacts of an embedded sqlite store live beside it (``runs/artifacts``)."""
+    uri, name = cfg.mlflow.tracking_uri, cfg.mlflow.experiment
+    root = None
     if uri.startswith("sqlite:///"):
-        Path(uri.removeprefix("sqlite:///")).expanduser().parent.mkdir(parents=True, exist_ok=True)
+        root = Path(uri.removeprefix("sqlite:///")).expanduser().resolve().parent
+        root.mkdir(parents=True, exist_ok=True)  # before first use: sqlite creates only the file
     mlflow.set_tracking_uri(uri)
-    mlflow.set_experiment(cfg.mlflow.experiment)
+    if root is not None and mlflow.get_experiment_by_name(name) is None:
+        try:
+            mlflow.create_experiment(name, artifact_location=(root / "artifacts" / name).as_uri())
+        except mlflow.exceptions.MlflowException:
+            pass  # created meanwhile by a parallel job
+    mlflow.set_experiment(name)
 
 
 def find_baseline(key: str) -> float | None:

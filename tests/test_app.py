@@ -83,6 +83,8 @@ def test_run_logs_everything_and_reuses_the_baseline(store):
     assert rbc["tags.program"] == "tou" and rbc["tags.lookahead"] == "12" and len(rbc["tags.git_commit"]) > 0
     assert rbc["params.controller._target_"] == "lbcx.controllers.rbc.RBC"
     arts = {a.path for a in mlflow.MlflowClient().list_artifacts(rbc["run_id"])}
+    assert (Path(store.removeprefix("sqlite:///")).parent / "artifacts" / "lbcx-tou").is_dir()
+    assert not Path("mlruns").exists()  # nothing lands outside the store's folder
     assert {"config.yaml", "daily.csv", "trajectories.parquet", "hottest_day.png"} <= arts
     # A second run finds the OPT baseline in the store instead of recomputing it.
     table2 = run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}", "controller=constant"))
