@@ -45,7 +45,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
         rows.append({"bench": f"OPT {prog}", "ours_s_per_day": round(wall, 3),
                      "per_start_s": round(per_start, 3), "paper_s_per_day": PAPER_OPT_S[prog],
                      "target_s": 0.5, "iterations_median": float(np.median(np.concatenate(st["iterations_all"]))),
-                     "converged": f"{int(st['success'].sum())}/{len(st)}", "cost_mean": round(st["objective"].mean(), 3)})
+                     "converged": f"{int(st['success'].sum())}/{len(st)}",
+                     "cost_mean": round(st["objective"].mean(), 3)})
     with initialize_config_dir(str(CONF), version_base="1.3"):
         cfg = compose("config", overrides=["progress=false"])
     exp = build(cfg)

@@ -9,6 +9,7 @@ computed first as its own run.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
@@ -69,10 +70,8 @@ def setup(cfg: DictConfig) -> None:
         root.mkdir(parents=True, exist_ok=True)  # before first use: sqlite creates only the file
     mlflow.set_tracking_uri(uri)
     if root is not None and mlflow.get_experiment_by_name(name) is None:
-        try:
+        with contextlib.suppress(mlflow.exceptions.MlflowException):  # created meanwhile by a parallel job
             mlflow.create_experiment(name, artifact_location=(root / "artifacts" / name).as_uri())
-        except mlflow.exceptions.MlflowException:
-            pass  # created meanwhile by a parallel job
     mlflow.set_experiment(name)
 
 
