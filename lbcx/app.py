@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -46,16 +47,10 @@ def validate(cfg: DictConfig) -> None:
     if not (0 <= s < STEPS_PER_DAY and 1 <= n <= STEPS_PER_DAY - s):
         raise ConfigError(f"days.start_step={s}, days.n_steps={n}: window does not fit a day of "
                           f"{STEPS_PER_DAY} steps")
-    if cfg.data.exogenous_csv is not None:
-        from pathlib import Path
-
-        if not Path(cfg.data.exogenous_csv).expanduser().is_file():
-            raise ConfigError(f"data.exogenous_csv={cfg.data.exogenous_csv}: file not found")
-    if cfg.data.dir is not None:
-        from pathlib import Path
-
-        if not Path(cfg.data.dir).is_dir():
-            raise ConfigError(f"data.dir={cfg.data.dir}: not a directory")
+    if cfg.data.exogenous_csv is not None and not Path(cfg.data.exogenous_csv).expanduser().is_file():
+        raise ConfigError(f"data.exogenous_csv={cfg.data.exogenous_csv}: file not found")
+    if cfg.data.dir is not None and not Path(cfg.data.dir).is_dir():
+        raise ConfigError(f"data.dir={cfg.data.dir}: not a directory")
 
 
 @dataclass

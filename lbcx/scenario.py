@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pandas as pd
 
-from lbcx.building.physics import Building
+from lbcx.building.physics import Building, temps
 from lbcx.data import Inputs
 from lbcx.data.series import STEPS_PER_DAY, stack_days
 from lbcx.programs import Program
@@ -86,9 +86,8 @@ class Scenario:
         """The observation at step ``t``; the single place forecasts are made."""
         end = min(t + lookahead, self.n_steps)
         sl = slice(t, end)
-        T = x * np.array(building.C) + np.array(building.mean_output)
         return Observation(
-            t=t, x=x, T=T, u_prev=u_prev,
+            t=t, x=x, T=temps(building, x), u_prev=u_prev,
             w=self.w[:, sl], price=self.price_forecast[:, sl],
             limit=None if self.limit is None else self.limit[:, sl],
             band_lo=self.band_lo[sl], band_hi=self.band_hi[sl],

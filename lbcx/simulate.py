@@ -124,5 +124,4 @@ def simulate(
         u[:, t] = ut
         x[:, t + 1] = phy.step(building, x[:, t], ut, w_t)
         u_prev = ut
-    T = x * np.array(building.C) + np.array(building.mean_output)
-    return Rollout(scenario=scenario, x=x, T=T, u=u, controller_time_s=ctrl_time, **rec)
+    return Rollout(scenario=scenario, x=x, T=phy.temps(building, x), u=u, controller_time_s=ctrl_time, **rec)
