@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
+from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
@@ -24,6 +25,15 @@ from lbcx.scenario import Scenario, make_scenario
 from lbcx.simulate import Rollout, simulate
 
 log = logging.getLogger(__name__)
+
+#: The project's Hydra config folder.
+CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+
+
+def compose_config(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
+    """The experiment config with Hydra overrides, outside a Hydra app (tools, benchmarks, tests)."""
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        return compose("config", overrides=list(overrides))
 
 
 class ConfigError(ValueError):
@@ -85,8 +95,7 @@ def _days(cfg: DictConfig, split: str, inputs: Inputs) -> list[pd.Timestamp]:
     except ValueError as err:
         raise ConfigError(str(err)) from err
     have = set(inputs.exogenous.index.normalize())
-    missing = [d for d in days if d not in have]
-    if len(missing) == len(days):
+    if not any(d in have for d in days):
         raise ConfigError(f"days.{split}: the selection matches no day of {inputs.exogenous_path} "
                           f"({inputs.exogenous.index[0].date()} to {inputs.exogenous.index[-1].date()})")
     return days

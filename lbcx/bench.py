@@ -14,13 +14,11 @@ import time
 
 import numpy as np
 import pandas as pd
-from hydra import compose, initialize_config_dir
 
-from lbcx.app import build
+from lbcx.app import build, compose_config
 from lbcx.controllers.constant import Constant
 from lbcx.controllers.opt import OPT
 from lbcx.simulate import simulate
-from lbcx.tune_rbc import CONF
 
 PAPER_OPT_S = {"tou": 25.5, "rtp": 15.6, "pc": 34.6}
 
@@ -32,9 +30,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     args = parser.parse_args(argv)
     rows = []
     for prog in args.programs:
-        with initialize_config_dir(str(CONF), version_base="1.3"):
-            cfg = compose("config", overrides=[f"program={prog}", f"days.test.limit={args.days}", "progress=false"])
-        exp = build(cfg)
+        exp = build(compose_config([f"program={prog}", f"days.test.limit={args.days}", "progress=false"]))
         sc = exp.scenario("test")
         opt = OPT(exp.building, progress=False)
         tic = time.perf_counter()
@@ -47,9 +43,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
                      "target_s": 0.5, "iterations_median": float(np.median(np.concatenate(st["iterations_all"]))),
                      "converged": f"{int(st['success'].sum())}/{len(st)}",
                      "cost_mean": round(st["objective"].mean(), 3)})
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        cfg = compose("config", overrides=["progress=false"])
-    exp = build(cfg)
+    exp = build(compose_config(["progress=false"]))
     sc = exp.scenario("test")
     tic = time.perf_counter()
     simulate(Constant(exp.building), sc, exp.building)

@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from lbcx.app import Experiment, build, evaluate
+from lbcx.app import CONF_DIR, Experiment, build, evaluate
 
 log = logging.getLogger(__name__)
 
@@ -186,7 +186,7 @@ def run(cfg: DictConfig) -> pd.DataFrame:
     rows = []
     baseline = find_baseline(key)
     if baseline is None and cfg.baseline and cfg.controller.name != "opt":
-        opt_cfg = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "controller" / "opt.yaml")
+        opt_cfg = OmegaConf.load(CONF_DIR / "controller" / "opt.yaml")
         opt_cfg.pop("defaults", None)
         opt_cfg.progress = cfg.progress
         log.info("no OPT baseline for this program/data/days in the store: computing it first")

@@ -12,12 +12,9 @@ import argparse
 from pathlib import Path
 
 import yaml
-from hydra import compose, initialize_config_dir
 
-from lbcx.app import build
+from lbcx.app import build, compose_config
 from lbcx.controllers.rbc import grid_search
-
-CONF = Path(__file__).resolve().parents[1] / "conf"
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -30,8 +27,7 @@ def main(argv: list[str] | None = None) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     schedules = {}
     for prog in args.programs:
-        with initialize_config_dir(str(CONF), version_base="1.3"):
-            cfg = compose("config", overrides=[f"program={prog}", *args.override])
+        cfg = compose_config([f"program={prog}", *args.override])
         exp = build(cfg)
         best, table = grid_search(exp.building, exp.scenario("train"), exp.program.event[0],
                                   progress=cfg.progress)

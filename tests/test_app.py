@@ -8,10 +8,9 @@ from pathlib import Path
 
 import mlflow
 import pytest
-from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException, MissingConfigException
 
-from lbcx.app import ConfigError, build
+from lbcx.app import ConfigError, build, compose_config
 from lbcx.tracking import run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -19,8 +18,7 @@ SHORT = ["days.test.limit=1", "days.train.limit=1", "days.start_step=120", "days
 
 
 def cfg_of(*overrides: str):
-    with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
-        return compose("config", overrides=list(overrides))
+    return compose_config(overrides)
 
 
 @pytest.mark.parametrize("group,options", [("program", ["tou", "rtp", "pc"]),

@@ -76,7 +76,7 @@ class RBC:
     def act(self, obs: Observation) -> np.ndarray:
         if self._sp_hi is None:
             raise RuntimeError("RBC.act called before reset")
-        hot = self._sp_hi[obs.t] < obs.T  # [B, 5]
+        hot = obs.T > self._sp_hi[obs.t]  # noqa: SIM300  [B, 5] zones above their set point
         u = np.empty((obs.T.shape[0], N_ZONES + 1))
         u[:, :N_ZONES] = np.where(hot, self.u_cool[:N_ZONES], self.u_idle[:N_ZONES])
         u[:, N_ZONES] = np.where(hot.any(axis=1), self.u_cool[N_ZONES], self.u_idle[N_ZONES])

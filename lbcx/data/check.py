@@ -11,19 +11,15 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-from hydra import compose, initialize_config_dir
 
-from lbcx.app import build
+from lbcx.app import build, compose_config
 from lbcx.controllers.constant import Constant
 from lbcx.scenario import make_scenario
 from lbcx.simulate import simulate
-from lbcx.tune_rbc import CONF
 
 
 def main(overrides: list[str]) -> str:
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        cfg = compose("config", overrides=overrides)
-    exp = build(cfg)
+    exp = build(compose_config(overrides))
     sc = make_scenario(exp.inputs, exp.program, exp.train_days + exp.test_days)
     occupied = sc.band_hi < 25.0
     lines = [f"exogenous file: {exp.inputs.exogenous_path.name}; {sc.n_days} days; "
