@@ -1,7 +1,10 @@
 # lbcx experiment: compose building, DR program, controller (which picks its trainer),
 # lookahead and day selection.  `python run.py controller=opt program=pc lookahead=24`.
+# Every key is checked against the schema in lbcx/config.py (typos are refused).
 defaults:
+  - lbcx_schema
   - building: small_office
+  - data: greensboro
   - program: tou
   - controller: rbc
   - _self_
@@ -13,6 +16,8 @@ seed: 0
 progress: true
 # Compute OPT (the baseline of test/rel_error_vs_opt) when the store has no matching OPT run.
 baseline: true
+# Processes the test days are spread over (independent closed loops; OPT and MPC gain, RBC does not).
+workers: 1
 
 days:
   train: {start: "2020-07-01", end: "2020-07-31", limit: null, dates: null}
@@ -20,12 +25,6 @@ days:
   # A window of each day (tests use short days): first step and number of 5-minute steps.
   start_step: 0
   n_steps: 288
-
-data:
-  # Folder already holding the upstream files (else they are downloaded into data/).
-  dir: ${oc.env:LBCX_DATA_DIR,null}
-  # A CSV in the upstream exogenous schema (T_oa, Q_solar_1..5) replaces the generated TMY inputs.
-  exogenous_csv: null
 
 mlflow:
   tracking_uri: ${oc.env:MLFLOW_TRACKING_URI,sqlite:///runs/mlflow.db}

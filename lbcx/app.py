@@ -16,6 +16,7 @@ from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from lbcx import config as schema
 from lbcx.building.physics import Building
 from lbcx.data import GainsModel, Inputs, load_inputs, select_days
 from lbcx.data.series import STEPS_PER_DAY
@@ -42,6 +43,10 @@ class ConfigError(ValueError):
 
 def validate(cfg: DictConfig) -> None:
     """Refuse bad configs before any work starts, naming the key."""
+    missing = sorted(k for k in OmegaConf.missing_keys(cfg) if not k.startswith("hydra"))
+    if missing:
+        raise ConfigError(f"{missing[0]}: required value not set (`???` in the config); give it on the "
+                          f"command line, e.g. {missing[0]}=...")
     if "_target_" not in cfg.controller:
         raise ConfigError("controller: missing _target_ (pick one of conf/controller/*.yaml)")
     if "_target_" not in cfg.program:
@@ -57,6 +62,19 @@ def validate(cfg: DictConfig) -> None:
     if not (0 <= s < STEPS_PER_DAY and 1 <= n <= STEPS_PER_DAY - s):
         raise ConfigError(f"days.start_step={s}, days.n_steps={n}: window does not fit a day of "
                           f"{STEPS_PER_DAY} steps")
+    problems = [
+        schema.check_target_keys(cfg.controller, "controller", bound=("building",)),
+        schema.check_target_keys(cfg.program, "program"),
+        schema.unknown_keys(list(cfg.building.params), list(Building.__dataclass_fields__), "building.params"),
+        schema.check_target_keys(OmegaConf.create({"_target_": "lbcx.data.GainsModel", **cfg.building.gains}),
+                                 "building.gains"),
+    ]
+    if (msg := next((p for p in problems if p), None)) is not None:
+        raise ConfigError(msg)
+    if cfg.workers < 1:
+        raise ConfigError(f"workers={cfg.workers}: must be at least 1")
+    if cfg.data.name == "csv" and not cfg.data.exogenous_csv:
+        raise ConfigError("data=csv: data.exogenous_csv is not set; give data.exogenous_csv=/path/to/file.csv")
     if cfg.data.exogenous_csv is not None and not Path(cfg.data.exogenous_csv).expanduser().is_file():
         raise ConfigError(f"data.exogenous_csv={cfg.data.exogenous_csv}: file not found")
     if cfg.data.dir is not None and not Path(cfg.data.dir).is_dir():
@@ -104,7 +122,7 @@ def _days(cfg: DictConfig, split: str, inputs: Inputs) -> list[pd.Timestamp]:
 def build(cfg: DictConfig) -> Experiment:
     """Validate the config and load every input."""
     validate(cfg)
-    gains = GainsModel(**OmegaConf.to_container(cfg.building.gains, resolve=True))
+    gains = GainsModel(**OmegaConf.to_container(cfg.building.gains, resolve=True), tmy_file=cfg.data.tmy_file)
     params = OmegaConf.to_container(cfg.building.params, resolve=True)
     inputs = load_inputs(gains, cfg.data.exogenous_csv, params, cfg.data.dir)
     program = instantiate(cfg.program)
@@ -113,5 +131,6 @@ def build(cfg: DictConfig) -> Experiment:
 
 def evaluate(exp: Experiment, controller: Any, scenario: Scenario) -> tuple[Rollout, pd.DataFrame]:
     """Closed loop on the exact plant and the per-day KPIs."""
-    rollout = simulate(controller, scenario, exp.building, exp.cfg.lookahead, progress=exp.cfg.progress)
+    rollout = simulate(controller, scenario, exp.building, exp.cfg.lookahead, progress=exp.cfg.progress,
+                       workers=exp.cfg.workers)
     return rollout, daily_kpis(rollout, exp.building.dt_h)

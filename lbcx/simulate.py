@@ -7,11 +7,13 @@ Everything is recorded in a :class:`Rollout`.
 
 from __future__ import annotations
 
+import copy
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
+from joblib import Parallel, delayed
 from tqdm.auto import tqdm
 
 from lbcx.building import physics as phy
@@ -37,7 +39,8 @@ class Rollout:
     comfort_cost: np.ndarray
     pc_cost: np.ndarray
     cost: np.ndarray
-    controller_time_s: float  # reset + all act calls, for the whole batch
+    controller_time_s: float  # reset + all act calls, summed over the whole batch (one worker's compute)
+    wall_s: float = float("nan")  # wall-clock time of the whole closed loop
 
     @property
     def daily_cost(self) -> np.ndarray:
@@ -86,12 +89,56 @@ def simulate(
     lookahead: int = 12,
     progress: bool = False,
     u_init: np.ndarray | None = None,
+    workers: int = 1,
 ) -> Rollout:
     """Run ``controller`` in closed loop on the exact plant over every day of ``scenario``.
 
     ``u_init`` is the action taken to be applied before step 0 (the first
     linearisation point of convex controllers); default minimum power.
+
+    ``workers > 1`` runs the days as independent closed loops in that many
+    processes (days never interact: each starts from its own ``T0``).  Worth
+    it for optimisation-based controllers, whose solves are per day anyway;
+    vectorised policies (RBC, DPC) are fastest with one worker.  Each worker
+    gets a copy of the controller; the per-day ``stats`` lists of those copies
+    are concatenated back onto ``controller.stats`` in day order.
     """
+    tic = time.perf_counter()
+    if workers > 1 and scenario.n_days > 1:
+        out = _simulate_parallel(controller, scenario, building, lookahead, progress, u_init, workers)
+    else:
+        out = _simulate(controller, scenario, building, lookahead, progress, u_init)
+    out.wall_s = time.perf_counter() - tic
+    return out
+
+
+def _simulate_day(controller: Controller, scenario: Scenario, building: Building, lookahead: int,
+                  u_init: np.ndarray | None) -> tuple[Rollout, list]:
+    """One worker's job: a private copy of the controller on one day."""
+    rollout = _simulate(controller, scenario, building, lookahead, False, u_init)
+    return rollout, list(getattr(controller, "stats", None) or [])
+
+
+def _simulate_parallel(controller: Controller, scenario: Scenario, building: Building, lookahead: int,
+                       progress: bool, u_init: np.ndarray | None, workers: int) -> Rollout:
+    B = scenario.n_days
+    u_inits = np.broadcast_to(building.u_min_power if u_init is None else u_init, (B, N_ACTIONS))
+    jobs = (delayed(_simulate_day)(copy.copy(controller), scenario.subset([d]), building, lookahead,
+                                   u_inits[d:d + 1]) for d in range(B))
+    results = Parallel(n_jobs=workers, return_as="generator")(jobs)
+    parts = list(tqdm(results, total=B, desc=f"{getattr(controller, 'name', 'controller')} days "
+                      f"({workers} workers)", disable=not progress, leave=False))
+    if hasattr(controller, "stats"):
+        controller.stats = [s for _, stats in parts for s in stats]
+    rollouts = [r for r, _ in parts]
+    arrays = {k: np.concatenate([getattr(r, k) for r in rollouts])
+              for k in ("x", "T", "u", "p_chiller", "p_fan", "p_total", *COST_TERMS)}
+    return replace(rollouts[0], scenario=scenario, controller_time_s=sum(r.controller_time_s for r in rollouts),
+                   **arrays)
+
+
+def _simulate(controller: Controller, scenario: Scenario, building: Building, lookahead: int,
+              progress: bool, u_init: np.ndarray | None) -> Rollout:
     B, N = scenario.n_days, scenario.n_steps
     x = np.empty((B, N + 1, 5))
     x[:, 0] = building.state_from_temps(scenario.T0)

@@ -22,12 +22,18 @@ def cfg_of(*overrides: str):
 
 
 @pytest.mark.parametrize("group,options", [("program", ["tou", "rtp", "pc"]),
-                                           ("controller", ["opt", "rbc", "replay", "constant"])])
+                                           ("controller", ["opt", "rbc", "replay", "constant"]),
+                                           ("data", ["greensboro", "miami", "csv"])])
 def test_every_group_composes(group, options):
     for opt in options:
         cfg = cfg_of(f"{group}={opt}", "lookahead=3")
         assert cfg[group].name == opt and cfg.lookahead == 3
         assert cfg.trainer.name == "none"  # each controller picks its trainer
+
+
+def test_data_group_picks_the_weather_file():
+    assert cfg_of().data.tmy_file == "723170TYA.CSV"
+    assert cfg_of("data=miami").data.tmy_file == "12839.tm2"
 
 
 @pytest.mark.parametrize(
@@ -45,6 +51,16 @@ def test_every_group_composes(group, options):
         (["days.test.start=2020-08-05", "days.test.end=2020-08-01"], ConfigError, "days.test: the selection"),
         (["data.exogenous_csv=/no/such.csv"], ConfigError, "data.exogenous_csv=/no/such.csv: file not found"),
         (["data.dir=/no/such/dir"], ConfigError, "data.dir=/no/such/dir: not a directory"),
+        (["data=csv"], ConfigError, "data=csv: data.exogenous_csv is not set"),
+        (["data=nope"], MissingConfigException, "data/nope"),
+        (["lookahead=abc"], ConfigCompositionException, "lookahead=abc"),
+        (["days.test.limt=3"], ConfigCompositionException, "days.test.limt"),
+        (["workers=0"], ConfigError, "workers=0: must be at least 1"),
+        (["controller=opt", "+controller.startz=[mid]"], ConfigError,
+         r"controller.startz: unknown key \(did you mean 'starts'\?\)"),
+        (["+program.nuu=3"], ConfigError, "program.nuu: unknown key"),
+        (["+building.params.u_mn=[0]"], ConfigError, r"building.params.u_mn: unknown key \(did you mean 'u_min'\?\)"),
+        (["+building.gains.shgcc=0.3"], ConfigError, "building.gains.shgcc: unknown key"),
     ],
 )
 def test_config_errors_name_the_key(overrides, error, message):

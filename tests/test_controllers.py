@@ -42,6 +42,16 @@ def test_opt_converges_and_matches_its_objective(opt_run):
     assert np.allclose(r.daily_cost, [s["objective"] for s in opt.stats], rtol=1e-7)
 
 
+def test_parallel_days_match_one_process(opt_run, short_tou, building):
+    """Days spread over worker processes give the same trajectories and the same per-day stats order."""
+    opt, r = opt_run
+    par = OPT(building, progress=False)
+    r2 = simulate(par, short_tou, building, workers=2)
+    assert np.allclose(r2.u, r.u, atol=1e-9) and np.allclose(r2.cost, r.cost, atol=1e-9)
+    assert [s["date"] for s in par.stats] == [s["date"] for s in opt.stats]
+    assert r2.scenario is short_tou and r2.controller_time_s > 0
+
+
 def test_opt_beats_rbc_random_and_idle(opt_run, short_tou, building):
     _, r = opt_run
     rbc = RBC(building, "tou", {"tou": {"setpoints": [["00:00", 24.0], ["10:00", 21.0], ["12:00", 24.0]]}})

@@ -14,8 +14,7 @@ params:
 # Sources: DOE Commercial Reference Buildings, small office, new construction
 # (Deru et al. 2011, NREL/TP-5500-46861) and its EnergyPlus model; ASHRAE 90.1-2004.
 gains:
-  # 723170TYA.CSV: Greensboro NC (TMY3, climate zone 4A); 12839.tm2: Miami FL (TMY2, hotter).
-  tmy_file: 723170TYA.CSV
+  # The weather file itself is chosen by the data group (conf/data/).
   year: 2020
   # Perimeter zones 1-4 face south, east, north, west (degrees from north).
   facade_azimuth: [180.0, 90.0, 0.0, 270.0]

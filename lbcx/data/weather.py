@@ -67,7 +67,7 @@ class GainsModel:
 
     def __post_init__(self) -> None:
         if self.tmy_file not in TMY_FILES:
-            raise DataError(f"building.gains.tmy_file={self.tmy_file!r}: expected one of {TMY_FILES}")
+            raise DataError(f"data.tmy_file={self.tmy_file!r}: expected one of {TMY_FILES}")
         for name in ("facade_azimuth", "facade_length_m"):
             if len(getattr(self, name)) != N_ZONES - 1:
                 raise DataError(f"building.gains.{name} needs {N_ZONES - 1} perimeter values")

@@ -1,0 +1,124 @@
+"""The schema of the experiment config: Hydra structured configs.
+
+``conf/config.yaml`` lists ``lbcx_schema`` first in its defaults, so every
+YAML file and command-line override is merged onto these dataclasses: a
+misspelt key (``lookahed: 3``, ``days.tset``) or a wrong type
+(``lookahead=abc``) is refused by Hydra with the key named, before any data
+is loaded.  The groups whose content depends on the choice (building,
+program, controller, trainer) are typed ``Any`` here; their keys are checked
+against the signature of their ``_target_`` by :func:`check_target_keys`.
+"""
+
+from __future__ import annotations
+
+import difflib
+import inspect
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from hydra.utils import get_object
+from omegaconf import MISSING, DictConfig
+
+#: Keys Hydra's ``instantiate`` reads itself.
+HYDRA_KEYS = {"_target_", "_partial_", "_convert_", "_recursive_", "_args_"}
+
+
+@dataclass
+class DaySplit:
+    """Days of one split: a date range, or explicit dates, optionally only the first ``limit``."""
+
+    start: str = MISSING
+    end: str = MISSING
+    limit: int | None = None
+    dates: list[str] | None = None
+
+
+@dataclass
+class Days:
+    train: DaySplit = field(default_factory=DaySplit)
+    test: DaySplit = field(default_factory=DaySplit)
+    #: A window of each day (tests use short days): first step and number of 5-minute steps.
+    start_step: int = 0
+    n_steps: int = 288
+
+
+@dataclass
+class DataConf:
+    """Where the exogenous inputs come from (the ``data`` group)."""
+
+    name: str = MISSING
+    #: Folder already holding the upstream files (else they are downloaded into ``data/``).
+    dir: str | None = None
+    #: TMY file shipped in pvlib's data folder, the weather of the generated inputs.
+    tmy_file: str = "723170TYA.CSV"
+    #: A CSV in the upstream exogenous schema (T_oa, Q_solar_1..5); wins over the TMY inputs.
+    exogenous_csv: str | None = None
+
+
+@dataclass
+class MlflowConf:
+    tracking_uri: str = MISSING
+    experiment: str = MISSING
+
+
+@dataclass
+class LbcxConfig:
+    """Top level of ``conf/config.yaml``."""
+
+    building: Any = MISSING
+    program: Any = MISSING
+    controller: Any = MISSING
+    trainer: Any = MISSING
+    data: DataConf = field(default_factory=DataConf)
+    #: Forecast lookahead K in 5-minute steps (1..288).
+    lookahead: int = 12
+    seed: int = 0
+    progress: bool = True
+    #: Compute OPT (the baseline of test/rel_error_vs_opt) when the store has no matching OPT run.
+    baseline: bool = True
+    #: Processes the test days are spread over (independent closed loops); 1 = in process.
+    workers: int = 1
+    days: Days = field(default_factory=Days)
+    mlflow: MlflowConf = field(default_factory=MlflowConf)
+
+
+def register() -> None:
+    """Put the schema into Hydra's ConfigStore (idempotent)."""
+    ConfigStore.instance().store(name="lbcx_schema", node=LbcxConfig)
+
+
+def unknown_keys(keys: list[str], allowed: list[str], where: str) -> str | None:
+    """A message naming the first unknown key (with a close match), or None."""
+    for k in keys:
+        if k not in allowed:
+            close = difflib.get_close_matches(k, allowed, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            return f"{where}.{k}: unknown key{hint}; expected one of {sorted(allowed)}"
+    return None
+
+
+def check_target_keys(node: DictConfig, where: str, bound: tuple[str, ...] = ()) -> str | None:
+    """Check a ``_target_`` node's keys against the target's signature.
+
+    ``bound`` names arguments supplied at call time (the building), which the
+    config must not set.  Returns an error message or None.
+    """
+    target = node.get("_target_")
+    try:
+        obj = get_object(target)
+    except Exception as err:  # hydra raises ImportError or ValueError variants
+        return f"{where}._target_={target}: cannot be imported ({err})"
+    if inspect.isclass(obj) and hasattr(obj, "__dataclass_fields__"):
+        allowed = [f.name for f in fields(obj) if f.init]
+        var_kw = False
+    else:
+        params = inspect.signature(obj).parameters.values()
+        allowed = [p.name for p in params]
+        var_kw = any(p.kind is p.VAR_KEYWORD for p in params)
+    allowed = [a for a in allowed if a not in bound]
+    keys = [str(k) for k in node if k not in HYDRA_KEYS]
+    return None if var_kw else unknown_keys(keys, allowed, where)
+
+
+register()
