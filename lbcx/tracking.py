@@ -126,6 +126,20 @@ def plot_day(traj: pd.DataFrame, date: str, path: Path, title: str) -> None:
     plt.close(fig)
 
 
+def solver_metrics(stats: list[dict[str, Any]] | None) -> dict[str, float]:
+    """Solve counts and times of optimisation-based controllers (empty for the others)."""
+    if not stats:
+        return {}
+    st = pd.DataFrame(stats)
+    out = {"test/solver_failures": float((~st["success"].astype(bool)).sum()), "test/solves": float(len(st))}
+    if "solve_s" in st:
+        out["test/solve_s_median"] = float(st["solve_s"].median())
+        out["test/solve_s_p95"] = float(st["solve_s"].quantile(0.95))
+    if "iterations" in st:
+        out["test/iterations_median"] = float(st["iterations"].median())
+    return out
+
+
 def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str,
                    baseline: float | None) -> dict[str, Any]:
     """One tracked run: train (learners), test, log everything; returns the summary row."""
@@ -159,6 +173,8 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str,
             "test/limit_excess_kwh_mean": float(daily["limit_excess_kwh"].mean()),
             "test/time_per_day_s": float(daily["time_per_day_s"].mean()),
             "train/time_s": train_s,
+            "test/wall_per_day_s": rollout.wall_s / len(daily),
+            **solver_metrics(getattr(controller, "stats", None)),
         }
         mlflow.log_metrics({k: v for k, v in metrics.items() if np.isfinite(v)})
         traj = rollout.trajectories()

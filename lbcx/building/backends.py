@@ -58,18 +58,31 @@ def _casadi_ops() -> Ops:
     )
 
 
-_LAZY: dict[str, Callable[[], Ops]] = {"torch": _torch_ops, "casadi": _casadi_ops}
+def _cvxpy_ops() -> Ops:
+    # Per-stage use: vectors are one stage's 1-D expressions, so a column is a scalar
+    # expression and ``*`` stays scalar multiplication.
+    import cvxpy as cp
+
+    return Ops(
+        name="cvxpy",
+        col=lambda a, i: a[i],
+        stack=lambda xs: cp.hstack(list(xs)),
+        relu=cp.pos,
+    )
+
+
+_LAZY: dict[str, Callable[[], Ops]] = {"torch": _torch_ops, "casadi": _casadi_ops, "cvxpy": _cvxpy_ops}
 _CACHE: dict[str, Ops] = {"numpy": NUMPY}
 
 
 def get_ops(name: str) -> Ops:
     """Return the :class:`Ops` of backend ``name`` (numpy, torch or casadi).
 
-    torch and casadi are imported on first use so that numpy-only users pay
-    nothing for them.
+    torch, casadi and cvxpy are imported on first use so that numpy-only users
+    pay nothing for them.
     """
     if name not in _CACHE:
         if name not in _LAZY:
-            raise ValueError(f"unknown backend {name!r}; expected one of numpy, torch, casadi")
+            raise ValueError(f"unknown backend {name!r}; expected one of numpy, torch, casadi, cvxpy")
         _CACHE[name] = _LAZY[name]()
     return _CACHE[name]

@@ -230,18 +230,52 @@ def step_linearized(b: Building, x: Any, u: Any, w: Any, u_bar: Any, T_bar: Any,
     return _update(b, x, w, T, cooling, ops)
 
 
-def power_linearized(b: Building, u: Any, w: Any, u_bar: Any, ops: Ops = NUMPY) -> tuple[Any, Any, Any]:
+def chiller_load_linearized(b: Building, u: Any, w: Any, u_bar: Any, ops: Ops = NUMPY) -> Any:
+    """The bilinear chiller load ``sum(m) (T_oa - T_s)`` linearised around ``u_bar`` (before max(., 0))."""
+    m = total_flow(u, ops)
+    m_bar = total_flow(u_bar, ops)
+    ts_bar = ops.col(u_bar, N_ZONES)
+    return m * (ops.col(w, 0) - ts_bar) - m_bar * (ops.col(u, N_ZONES) - ts_bar)
+
+
+def power_linearized(b: Building, u: Any, w: Any, u_bar: Any, ops: Ops = NUMPY,
+                     load: Any = None) -> tuple[Any, Any, Any]:
     """Power with the bilinear ``sum(m) (T_oa - T_s)`` linearised around ``u_bar``.
 
     ``P_ch = (1/COP) max(m (T_oa - Ts_bar) - m_bar (T_s - Ts_bar), 0)`` is
     convex (max of an affine function); the fan term ``k1 m^3 + k2`` is already
     convex for ``m >= 0`` and stays exact.  Equals :func:`power` at ``u_bar``
-    (because ``m_bar >= 0``).
+    (because ``m_bar >= 0``).  ``load`` passes the linearised chiller load in a
+    solver's own form (the affine coefficients of :func:`linear_coefficients`);
+    by default it is :func:`chiller_load_linearized`.
     """
+    if load is None:
+        load = chiller_load_linearized(b, u, w, u_bar, ops)
     m = total_flow(u, ops)
-    m_bar = total_flow(u_bar, ops)
-    ts_bar = ops.col(u_bar, N_ZONES)
-    lin = m * (ops.col(w, 0) - ts_bar) - m_bar * (ops.col(u, N_ZONES) - ts_bar)
-    p_ch = b.inv_cop * ops.relu(lin)
+    p_ch = b.inv_cop * ops.relu(load)
     p_fan = b.k1 * m**3 + b.k2
     return p_ch, p_fan, p_ch + p_fan
+
+
+def linear_coefficients(b: Building, u_bar: np.ndarray, T_bar: np.ndarray,
+                        w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Affine coefficients of the convex twin around ``(u_bar, T_bar)`` over stages ``w [K, 6]``.
+
+    ``x' = F x + G u + c_k`` (:func:`step_linearized`) and chiller load
+    ``g_k . u + h_k`` (:func:`chiller_load_linearized`).  Both are affine in
+    ``(x, u)``, so evaluating them at the origin and the unit vectors gives
+    their coefficients exactly: a convex solver then plans on the very same
+    twin, written once here, with the coefficients as its (DPP) parameters.
+    Returns ``F [5, 5], G [5, 6], c [K, 5], g [K, 6], h [K]``.
+    """
+    n = N_ZONES + N_ACTIONS
+    pts = np.vstack([np.zeros(n), np.eye(n)])[:, None, :]  # [1 + 11, 1, 11]
+    xs, us, ws = pts[..., :N_ZONES], pts[..., N_ZONES:], np.asarray(w, dtype=float)[None]
+    nxt = step_linearized(b, xs, us, ws, u_bar, T_bar)  # [12, K, 5]
+    c = nxt[0]
+    F = (nxt[1:1 + N_ZONES, 0] - c[0]).T
+    G = (nxt[1 + N_ZONES:, 0] - c[0]).T
+    load = np.broadcast_to(chiller_load_linearized(b, us, ws, u_bar), (n + 1, ws.shape[1]))
+    h = load[0]
+    g = (load[1 + N_ZONES:] - h).T
+    return F, G, c, g, h

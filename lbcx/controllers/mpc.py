@@ -1,0 +1,83 @@
+"""MPC: receding-horizon control on the exact nonconvex model (paper section 3.2, eq. 7).
+
+At every step, solve the K-step problem with the bilinear plant and the exact
+cost (CasADi + IPOPT), apply the first action, re-plan at the next step.  No
+terminal cost.  The K-step problem is OPT's parametric multiple-shooting NLP
+(:func:`lbcx.controllers.opt.build_day_problem` with ``n_steps = K``): built
+once per K and reused for every step and day; every solve is warm-started
+from the previous plan shifted by one step, primal and dual.
+
+Like every causal controller it plans on what the observation shows: for RTP
+the day-ahead price, not the price it is charged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from lbcx.controllers.opt import DEFAULT_IPOPT, DayProblem, build_day_problem, rollout_states
+from lbcx.controllers.receding import Plan, RecedingHorizon, Window
+
+#: IPOPT for many small warm-started solves: looser tolerances than OPT's day problem
+#: (the plan is re-solved five minutes later), monotone barrier from a small mu.
+MPC_IPOPT: dict[str, Any] = {
+    **DEFAULT_IPOPT,
+    "tol": 1e-6,
+    "acceptable_tol": 1e-4,
+    "max_iter": 500,
+    "mu_strategy": "monotone",
+}
+#: Added when a previous plan exists (all steps but the first of a day).
+WARM_IPOPT: dict[str, Any] = {
+    "warm_start_init_point": "yes",
+    "mu_init": 1e-3,
+    "warm_start_bound_push": 1e-6,
+    "warm_start_mult_bound_push": 1e-6,
+}
+
+
+@dataclass
+class MPC(RecedingHorizon):
+    """Nonconvex MPC with CasADi + IPOPT, warm-started."""
+
+    ipopt: dict[str, Any] = field(default_factory=dict)
+    warm_start: bool = True
+    name: str = "mpc"
+
+    def problem(self, K: int, has_limit: bool, nu: float, warm: bool) -> DayProblem:
+        opts = {**MPC_IPOPT, **(WARM_IPOPT if warm else {}), **self.ipopt}
+        return build_day_problem(self.building, K, has_limit, nu, tuple(sorted(opts.items())))
+
+    def reset(self, scenario) -> None:
+        super().reset(scenario)
+        self._nu = float(scenario.nu)
+
+    def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
+        b = self.building
+        use_warm = self.warm_start and warm is not None
+        prob = self.problem(win.K, win.limit is not None, self._nu, use_warm)
+        lbu, ubu = win.action_bounds(b)
+        lbx, ubx = prob.bounds(b)
+        lbx[: lbu.size], ubx[: ubu.size] = lbu.ravel(), ubu.ravel()
+        p = prob.params(win.x0, win.w, win.price, win.lo, win.hi, win.limit)
+        kw: dict[str, Any] = {}
+        if use_warm:
+            u0 = np.clip(warm.u, lbu, ubu)
+            kw = {"lam_x0": prob.pack(warm.extra["lam_u"], warm.extra["lam_x"]), "lam_g0": warm.extra["lam_g"].ravel()}
+            z0 = prob.pack(u0, warm.x)
+        else:
+            u0 = np.tile(b.u_min_power, (win.K, 1))
+            z0 = prob.pack(u0, rollout_states(b, win.x0, u0, win.w))
+        sol = prob.solver(x0=z0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0, **kw)
+        st = prob.solver.stats()
+        info = {"success": bool(st["success"]), "status": st["return_status"], "iterations": int(st["iter_count"]),
+                "objective": float(sol["f"])}
+        if not st["success"]:
+            return None, info
+        u, x = prob.unpack(sol["x"].full())
+        lam_u, lam_x = prob.unpack(sol["lam_x"].full())
+        extra = {"lam_u": lam_u, "lam_x": lam_x, "lam_g": sol["lam_g"].full().reshape(win.K, -1)}
+        return Plan(np.clip(u, lbu, ubu), x, extra), info

@@ -1,0 +1,169 @@
+"""MPC-C: receding-horizon control on the convex twin (paper section 3.3).
+
+Same loop as MPC, but each step's K-step problem uses the convexified model:
+the bilinear cooling ``m (T_s - T)`` and the chiller load ``sum(m) (T_oa -
+T_s)`` linearised around the current operating point (the last applied
+action and the current zone temperatures), the chiller's ``max(., 0)`` and
+the fan's ``k1 m^3`` kept (both convex).  The plant stays exact.
+
+The problem is one cvxpy problem per K, written in DPP form and compiled
+once: the linearised dynamics enter as the coefficients of
+:func:`lbcx.building.physics.linear_coefficients` (so the solver plans on
+the physics module's own twin), the stage cost is
+:func:`lbcx.building.physics.cost_terms` written on per-stage cvxpy
+expressions.  Each step only writes parameter values and calls the solver.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import cvxpy as cp
+import numpy as np
+
+from lbcx.building import physics as phy
+from lbcx.building.backends import get_ops
+from lbcx.building.physics import N_ACTIONS, N_ZONES, Building
+from lbcx.controllers.receding import Plan, RecedingHorizon, Window
+
+
+@dataclass(frozen=True)
+class ConvexProblem:
+    """The parametric K-step convex problem and its parameters (by name)."""
+
+    problem: cp.Problem
+    params: dict[str, cp.Parameter]
+    U: cp.Variable  # [K, 6]
+    X: cp.Variable  # [K + 1, 5]
+    K: int
+    cache: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    def set(self, win: Window, building: Building, theta: np.ndarray | None = None) -> None:
+        """Write one window's numbers into the parameters."""
+        F, G, c, g, h = phy.linear_coefficients(building, win.u_prev, win.T0, win.w)
+        lbu, ubu = win.action_bounds(building)
+        values = {"x0": win.x0, "F": F, "G": G, "c": c, "g": g, "h": h,
+                  # The planner's price must be >= 0 for the problem to stay convex (DAP and TOU are).
+                  "price": np.maximum(win.price, 0.0), "lo": win.lo, "hi": win.hi, "lbu": lbu, "ubu": ubu}
+        if win.limit is not None:
+            values["limit"] = win.limit
+        if "theta" in self.params:
+            values["theta"] = np.zeros(N_ZONES) if theta is None else theta
+        for k, v in values.items():
+            self.params[k].value = np.asarray(v, dtype=float)
+
+
+@lru_cache(maxsize=32)
+def build_convex_problem(building: Building, K: int, has_limit: bool, nu: float,
+                         terminal: bool = False) -> ConvexProblem:
+    """Build (once, cached) the DPP problem over ``K`` stages.
+
+    ``terminal`` adds a linear terminal cost ``theta . x_K`` (MPC-CL's learned
+    value of the state left at the end of the horizon).
+    """
+    ops = get_ops("cvxpy")
+    P = {
+        "x0": cp.Parameter(N_ZONES, name="x0"),
+        "F": cp.Parameter((N_ZONES, N_ZONES), name="F"),
+        "G": cp.Parameter((N_ZONES, N_ACTIONS), name="G"),
+        "c": cp.Parameter((K, N_ZONES), name="c"),
+        "g": cp.Parameter((K, N_ACTIONS), name="g"),
+        "h": cp.Parameter(K, name="h"),
+        "price": cp.Parameter(K, nonneg=True, name="price"),
+        "lo": cp.Parameter(K, name="lo"),
+        "hi": cp.Parameter(K, name="hi"),
+        "lbu": cp.Parameter((K, N_ACTIONS), name="lbu"),
+        "ubu": cp.Parameter((K, N_ACTIONS), name="ubu"),
+    }
+    if has_limit:
+        P["limit"] = cp.Parameter(K, name="limit")
+    if terminal:
+        P["theta"] = cp.Parameter(N_ZONES, name="theta")
+    U = cp.Variable((K, N_ACTIONS), name="U")
+    X = cp.Variable((K + 1, N_ZONES), name="X")
+    # Epigraph of the chiller's max(load, 0): the price multiplies the power, and DPP forbids a
+    # parameter times an expression holding parameters (the load's coefficients).  At the optimum
+    # S = max(load, 0) wherever power costs something.
+    S = cp.Variable(K, nonneg=True, name="S")
+    load = cp.sum(cp.multiply(P["g"], U), axis=1) + P["h"]
+    cons = [X[0] == P["x0"], X[1:] == X[:-1] @ P["F"].T + U @ P["G"].T + P["c"], P["lbu"] <= U, P["ubu"] >= U,
+            load <= S]
+    stage = []
+    for k in range(K):
+        p_total = phy.power_linearized(building, U[k], None, None, ops, load=S[k])[2]
+        stage.append(phy.cost_terms(building, X[k], U[k], None, P["price"][k], P["lo"][k], P["hi"][k],
+                                    P["limit"][k] if has_limit else None, nu, ops, p_total=p_total)["cost"])
+    objective = cp.sum(cp.hstack(stage))
+    if terminal:
+        objective = objective + P["theta"] @ X[K]
+    problem = cp.Problem(cp.Minimize(objective), cons)
+    if not problem.is_dcp(dpp=True):  # a modelling error, not a user error
+        raise RuntimeError("MPC-C problem is not DPP")
+    return ConvexProblem(problem, P, U, X, K)
+
+
+@dataclass
+class MPCC(RecedingHorizon):
+    """Convex MPC with cvxpy (Clarabel by default; OSQP cannot take the fan's cube, SCS/ECOS can)."""
+
+    solver: str = "CLARABEL"
+    solver_options: dict[str, Any] = field(default_factory=dict)
+    name: str = "mpcc"
+
+    def reset(self, scenario) -> None:
+        super().reset(scenario)
+        self._nu = float(scenario.nu)
+
+    def convex_problem(self, win: Window) -> ConvexProblem:
+        return build_convex_problem(self.building, win.K, win.limit is not None, self._nu)
+
+    def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
+        cvx = self.convex_problem(win)
+        cvx.set(win, self.building)
+        return solve_convex(cvx, self.solver, self.solver_options, warm is not None)
+
+
+def solve_convex(cvx: ConvexProblem, solver: str, options: dict[str, Any],
+                 warm: bool) -> tuple[Plan | None, dict[str, Any]]:
+    """Solve, and read the plan; ``(None, info)`` unless the solver reports an optimum.
+
+    With Clarabel the parameters are applied to the compiled problem and the
+    solver is called on the resulting data directly, reading the actions and
+    states from the primal vector.  ``Problem.solve`` would also recover the
+    duals of every constraint and re-evaluate the objective tree, which costs
+    more than the solve itself for this small problem (a profile: 13 of 20 ms
+    at K=12).  Other solvers take the standard path.
+    """
+    if solver.upper() != "CLARABEL":
+        return _solve_standard(cvx, solver, options, warm)
+    data, chain, inverse = cvx.problem.get_problem_data(solver, enforce_dpp=True)
+    # The solver cache lets Clarabel update the previous solver's data in place (same sparsity)
+    # instead of setting up a new one.
+    raw = chain.solver.solve_via_data(data, True, False, dict(options), solver_cache=cvx.cache)
+    status = str(raw.status)
+    info = {"success": status in ("Solved", "AlmostSolved"), "status": status, "iterations": int(raw.iterations)}
+    if not info["success"]:
+        return None, info
+    # The last reduction that records variable offsets maps the solver's primal vector.
+    offsets = [i.var_offsets for i in inverse if hasattr(i, "var_offsets")][-1]
+    z = np.asarray(raw.x)
+    U = z[offsets[cvx.U.id]: offsets[cvx.U.id] + cvx.U.size].reshape(cvx.U.shape, order="F")
+    X = z[offsets[cvx.X.id]: offsets[cvx.X.id] + cvx.X.size].reshape(cvx.X.shape, order="F")
+    return Plan(U, X[1:]), info
+
+
+def _solve_standard(cvx: ConvexProblem, solver: str, options: dict[str, Any],
+                    warm: bool) -> tuple[Plan | None, dict[str, Any]]:
+    try:
+        cvx.problem.solve(solver=solver, warm_start=warm, **options)
+    except cp.error.SolverError as err:
+        return None, {"success": False, "status": f"solver error: {err}"[:200], "iterations": -1}
+    st = cvx.problem.solver_stats
+    ok = cvx.problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
+    info = {"success": ok, "status": cvx.problem.status,
+            "iterations": int(st.num_iters) if st and st.num_iters is not None else -1}
+    if not ok:
+        return None, info
+    return Plan(np.asarray(cvx.U.value), np.asarray(cvx.X.value[1:])), info

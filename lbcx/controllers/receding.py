@@ -1,0 +1,136 @@
+"""What every receding-horizon controller shares: the fixed-size horizon, warm starts, fallbacks.
+
+MPC (:mod:`lbcx.controllers.mpc`), MPC-C (:mod:`lbcx.controllers.mpcc`) and
+MPC-CL plan over the next K steps, apply the first action and re-plan.  Near
+the end of the day the horizon shortens to the steps left (no wrap-around).
+To keep *one* parametric problem per K, built once and reused for every step
+and day, the problem always has K stages; the stages past the end of the day
+are padded: their actions are pinned to minimum power by the bounds and their
+cost is zero (price 0, a comfort band wide open, no power limit), so they
+change neither the optimum nor its cost.
+
+A solve that fails or does not converge never crashes the day and never
+passes silently: it is counted (``failures``, logged as
+``test/solver_failures``) and the controller applies the next action of its
+previous plan, or the safe minimum-power action when it has none.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from lbcx.building.physics import N_ACTIONS, N_ZONES, Building
+from lbcx.scenario import Observation, Scenario
+
+#: Comfort band (C) and power limit (kW) of padded stages: never binding, and small enough to keep
+#: the solvers' problem data well scaled (1e6 here made Clarabel stall near the end of the day).
+OPEN_BAND = (-50.0, 100.0)
+OPEN_LIMIT = 1e3
+
+
+@dataclass(frozen=True)
+class Window:
+    """The padded K-step horizon of one day at one step."""
+
+    x0: np.ndarray  # [5]
+    T0: np.ndarray  # [5]
+    u_prev: np.ndarray  # [6] last applied action (the convex twin's linearisation point)
+    w: np.ndarray  # [K, 6]
+    price: np.ndarray  # [K]
+    lo: np.ndarray  # [K]
+    hi: np.ndarray  # [K]
+    limit: np.ndarray | None  # [K]
+    n_valid: int  # stages inside the day; the rest are padding
+
+    @property
+    def K(self) -> int:
+        return self.w.shape[0]
+
+    def action_bounds(self, building: Building) -> tuple[np.ndarray, np.ndarray]:
+        """``[K, 6]`` lower and upper action bounds; padded stages pinned to minimum power."""
+        lb = np.tile(building.lb, (self.K, 1))
+        ub = np.tile(building.ub, (self.K, 1))
+        lb[self.n_valid:] = ub[self.n_valid:] = building.u_min_power
+        return lb, ub
+
+
+def window(obs: Observation, d: int, K: int) -> Window:
+    """Day ``d``'s horizon of ``K`` stages from the observation, padded past the end of the day."""
+    n = obs.horizon
+    pad = K - n
+    w = np.concatenate([obs.w[d], np.repeat(obs.w[d, -1:], pad, axis=0)])
+    price = np.concatenate([obs.price[d], np.zeros(pad)])
+    lo = np.concatenate([obs.band_lo, np.full(pad, OPEN_BAND[0])])
+    hi = np.concatenate([obs.band_hi, np.full(pad, OPEN_BAND[1])])
+    limit = None if obs.limit is None else np.concatenate([obs.limit[d], np.full(pad, OPEN_LIMIT)])
+    return Window(obs.x[d], obs.T[d], obs.u_prev[d], w, price, lo, hi, limit, n)
+
+
+@dataclass
+class Plan:
+    """A solution over the horizon: actions ``[K, 6]``, states ``x_1..x_K`` ``[K, 5]``, solver extras."""
+
+    u: np.ndarray
+    x: np.ndarray
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def shifted(self) -> Plan:
+        """The plan one step later: drop the first stage, repeat the last (warm start)."""
+        return Plan(np.vstack([self.u[1:], self.u[-1:]]), np.vstack([self.x[1:], self.x[-1:]]),
+                    {k: np.vstack([v[1:], v[-1:]]) if isinstance(v, np.ndarray) and v.ndim == 2 else v
+                     for k, v in self.extra.items()})
+
+
+@dataclass
+class RecedingHorizon:
+    """The receding-horizon loop; subclasses implement :meth:`solve` for one day's window.
+
+    ``horizon`` overrides the experiment's ``lookahead`` (default: plan over the
+    observation's lookahead, the K of the config).
+    """
+
+    building: Building
+    horizon: int | None = None
+    name: str = "receding"
+    stats: list[dict[str, Any]] = field(default_factory=list, init=False, repr=False)
+    _plans: list[Plan | None] = field(default_factory=list, init=False, repr=False)
+    _days: list[str] = field(default_factory=list, init=False, repr=False)
+
+    def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
+        """Plan over ``win`` from the shifted previous plan ``warm``; ``(None, info)`` on failure."""
+        raise NotImplementedError
+
+    def reset(self, scenario: Scenario) -> None:
+        self.stats = []
+        self._plans = [None] * scenario.n_days
+        self._days = [d.strftime("%Y-%m-%d") for d in scenario.days]
+
+    def act(self, obs: Observation) -> np.ndarray:
+        K = self.horizon or obs.lookahead
+        out = np.empty((obs.x.shape[0], N_ACTIONS))
+        for d in range(obs.x.shape[0]):
+            win = window(obs, d, K)
+            prev = self._plans[d]
+            warm = prev.shifted() if prev is not None else None
+            tic = time.perf_counter()
+            plan, info = self.solve(win, warm)
+            info = {"date": self._days[d], "t": obs.t, "solve_s": time.perf_counter() - tic, **info}
+            if plan is None:
+                plan = warm if warm is not None else self.idle_plan(K)
+            self.stats.append(info)
+            self._plans[d] = plan
+            out[d] = plan.u[0]
+        return out
+
+    @property
+    def failures(self) -> int:
+        """Solves that failed or did not converge (each replaced by the fallback)."""
+        return sum(not s["success"] for s in self.stats)
+
+    def idle_plan(self, K: int) -> Plan:
+        """The safe fallback: minimum power for the whole horizon."""
+        return Plan(np.tile(self.building.u_min_power, (K, 1)), np.zeros((K, N_ZONES)))

@@ -1,0 +1,131 @@
+"""MPC (exact, IPOPT) and MPC-C (convex twin, cvxpy) on short days."""
+
+from __future__ import annotations
+
+import mlflow
+import numpy as np
+import pytest
+
+from lbcx.app import compose_config
+from lbcx.building import physics as phy
+from lbcx.controllers.mpc import MPC
+from lbcx.controllers.mpcc import MPCC, build_convex_problem
+from lbcx.controllers.opt import OPT
+from lbcx.controllers.rbc import RBC
+from lbcx.controllers.receding import Plan, RecedingHorizon, window
+from lbcx.data import select_days
+from lbcx.programs import TOU
+from lbcx.scenario import make_scenario
+from lbcx.simulate import simulate
+from lbcx.tracking import run
+
+
+@pytest.fixture(scope="module")
+def tou_day(inputs):
+    """Two hot August days, 08:00-20:00 (144 steps): pre-cooling before and through the 12:00-18:00 peak."""
+    return make_scenario(inputs, TOU(), select_days("2020-08-03", "2020-08-04"), start_step=96, n_steps=144)
+
+
+def test_full_horizon_mpc_solve_is_opt(short_tou, building):
+    """K = the whole (short) day: the first MPC solve is OPT's problem, and re-planning keeps OPT's cost."""
+    opt = OPT(building, progress=False)
+    r_opt = simulate(opt, short_tou, building)
+    mpc = MPC(building, horizon=short_tou.n_steps)
+    r_mpc = simulate(mpc, short_tou, building, lookahead=short_tou.n_steps)
+    first = [s for s in mpc.stats if s["t"] == 0]
+    assert [s["success"] for s in first] == [True, True]
+    assert np.allclose([s["objective"] for s in first], r_opt.daily_cost, rtol=5e-3)
+    assert np.allclose(r_mpc.daily_cost, r_opt.daily_cost, rtol=5e-3)
+    assert mpc.failures == 0
+
+
+def test_mpc_improves_with_lookahead_and_mpcc_beats_rbc(tou_day, building):
+    costs = {}
+    for K in (3, 12, 48):
+        ctrl = MPC(building)
+        costs[K] = simulate(ctrl, tou_day, building, lookahead=K).daily_cost.mean()
+        assert ctrl.failures == 0
+    assert costs[12] <= costs[3] * 1.005 and costs[48] <= costs[12] * 1.005
+    assert costs[48] < costs[3] * 0.98  # the longer view pre-cools for the peak: a real gain
+    rbc = RBC(building, "tou", {"tou": {"setpoints": [["00:00", 27.5], ["06:00", 20.5], ["12:00", 24.0],
+                                                       ["18:00", 27.5]], "p_flow": 0.5, "p_temp": 1.0}})
+    rbc_cost = simulate(rbc, tou_day, building).daily_cost.mean()
+    mpcc = MPCC(building)
+    mpcc_cost = simulate(mpcc, tou_day, building, lookahead=48).daily_cost.mean()
+    assert mpcc.failures == 0
+    assert mpcc_cost < rbc_cost
+
+
+def test_mpcc_problem_is_the_physics_twin(short_tou, building):
+    """The cvxpy problem's objective and dynamics are the twin's; at the linearisation point, the exact model's."""
+    rng = np.random.default_rng(3)
+    K = 6
+    x = building.state_from_temps(np.array([23.0, 25.5, 24.0, 26.0, 22.5]))[None].repeat(2, 0)
+    u_bar = rng.uniform(building.lb, building.ub, size=(2, 6))
+    obs = short_tou.observe(building, 10, x, u_bar, K)
+    win = window(obs, 0, K)
+    cvx = build_convex_problem(building, K, False, 0.0)
+    cvx.set(win, building)
+    u = rng.uniform(building.lb, building.ub, size=(K, 6))
+    u[0] = win.u_prev
+    xs = [win.x0]
+    for k in range(K):
+        xs.append(phy.step_linearized(building, xs[-1], u[k], win.w[k], win.u_prev, win.T0))
+    xs = np.array(xs)
+    load = phy.chiller_load_linearized(building, u, win.w, win.u_prev)
+    cvx.U.value, cvx.X.value = u, xs
+    S = next(v for v in cvx.problem.variables() if v.name() == "S")
+    S.value = np.maximum(load, 0.0)
+    assert all(c.violation().max() < 1e-9 for c in cvx.problem.constraints)
+    p_total = phy.power_linearized(building, u, win.w, win.u_prev)[2]
+    twin = phy.cost_terms(building, xs[:-1], u, win.w, win.price, win.lo, win.hi, p_total=p_total)["cost"]
+    assert cvx.problem.objective.value == pytest.approx(twin.sum(), rel=1e-10)
+    # Stage 0 is at the linearisation point: exact next state and exact stage cost.
+    assert np.allclose(xs[1], phy.step(building, win.x0, u[0], win.w[0]), atol=1e-12)
+    exact0 = phy.stage_cost(building, win.x0, u[0], win.w[0], win.price[0], win.lo[0], win.hi[0])
+    assert twin[0] == pytest.approx(exact0, rel=1e-12)
+
+
+def test_padding_past_the_end_of_the_day(short_tou, building):
+    x = building.state_from_temps(short_tou.T0)
+    obs = short_tou.observe(building, short_tou.n_steps - 2, x, np.tile(building.u_min_power, (2, 1)), 12)
+    win = window(obs, 1, 12)
+    assert win.n_valid == 2 and win.K == 12
+    lb, ub = win.action_bounds(building)
+    assert np.allclose(lb[2:], building.u_min_power) and np.allclose(ub[2:], building.u_min_power)
+    assert np.all(win.price[2:] == 0) and np.all(win.lo[2:] < 0) and np.all(win.hi[2:] > 50)
+
+
+class Failing(RecedingHorizon):
+    """Solves once, then always fails: exercises the fallback."""
+
+    def solve(self, win, warm):
+        if warm is None and win.n_valid == win.K and not self.stats:
+            u = np.tile(self.building.ub, (win.K, 1))
+            return Plan(u, np.zeros((win.K, 5))), {"success": True}
+        return None, {"success": False, "status": "boom"}
+
+
+def test_failed_solves_are_counted_and_fall_back(short_tou, building):
+    ctrl = Failing(building, horizon=4)
+    r = simulate(ctrl, short_tou.subset([0]), building, lookahead=4)
+    assert ctrl.failures == short_tou.n_steps - 1
+    # Day 0: the first plan's next actions (max cooling) for 3 more steps, then the shifted plan repeats its last.
+    assert np.allclose(r.u[0, :4], building.ub)
+
+
+@pytest.mark.parametrize("controller", ["mpc", "mpcc"])
+def test_end_to_end_through_the_app(controller, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    cfg = compose_config([f"controller={controller}", "lookahead=6", "days.test.limit=2", "days.start_step=120",
+                          "days.n_steps=24", "baseline=false", "progress=false", f"mlflow.tracking_uri={uri}",
+                          "workers=2"])
+    table = run(cfg)
+    assert list(table["controller"]) == [controller]
+    mlflow.set_tracking_uri(uri)
+    r = mlflow.search_runs(experiment_names=["lbcx-tou"]).iloc[0]
+    assert r["status"] == "FINISHED" and r["metrics.test/solver_failures"] == 0
+    assert r["metrics.test/solves"] == 2 * 24 and r["metrics.test/solve_s_median"] > 0
+    arts = {a.path for a in mlflow.MlflowClient().list_artifacts(r["run_id"])}
+    assert "solver_stats.csv" in arts
