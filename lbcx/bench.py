@@ -1,57 +1,137 @@
-"""Benchmarks, printed beside the paper's numbers.
+"""Benchmarks, printed beside the paper's numbers (Table 2).
 
-    python -m lbcx.bench [--days N] [--programs tou rtp pc]
+    python -m lbcx.bench [opt] [sim] [mpc] [--days N] [--programs tou rtp pc] [--lookaheads 3 6 12 24 36 48]
 
-* OPT wall time per day (paper Table 2: 25.5 / 15.6 / 34.6 s for TOU / RTP / PC;
-  target here <= 0.5 s per day on a 2-core machine), with IPOPT iterations;
-* simulator throughput in day-steps per second (31 days x 288 steps, vectorised).
+Every time is measured on this machine, one process, unless a column says
+workers.  Targets (issue tracker, 2-core machine, single worker): OPT <= 0.5 s
+per day; MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
+
+* ``opt``: OPT per day with the default best of three IPOPT starts, with one
+  start, and the wall time per day with the days spread over two workers;
+  IPOPT iterations and the mean cost of each variant.
+* ``sim``: simulator throughput in day-steps per second (31 days x 288 steps).
+* ``mpc``: MPC and MPC-C per-day test time for each lookahead and program,
+  per-solve median and 95th percentile, the solver's own share of the time,
+  iterations per solve, failures, one-off build time, and the relative error
+  vs OPT on the same days (the paper's Figure 7).
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from lbcx.app import build, compose_config
 from lbcx.controllers.constant import Constant
-from lbcx.controllers.opt import OPT
+from lbcx.controllers.mpc import MPC
+from lbcx.controllers.mpcc import MPCC, build_convex_problem
+from lbcx.controllers.opt import OPT, build_day_problem
+from lbcx.paper import paper_test_s
 from lbcx.simulate import simulate
 
-PAPER_OPT_S = {"tou": 25.5, "rtp": 15.6, "pc": 34.6}
+SECTIONS = ("opt", "sim", "mpc")
 
 
-def main(argv: list[str] | None = None) -> pd.DataFrame:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--days", type=int, default=5, help="test days per program for OPT")
-    parser.add_argument("--programs", nargs="*", default=["tou", "rtp", "pc"])
-    args = parser.parse_args(argv)
+def _experiment(program: str, days: int):
+    return build(compose_config([f"program={program}", f"days.test.limit={days}", "progress=false"]))
+
+
+def bench_opt(programs: list[str], days: int) -> list[dict[str, Any]]:
     rows = []
-    for prog in args.programs:
-        exp = build(compose_config([f"program={prog}", f"days.test.limit={args.days}", "progress=false"]))
+    for prog in programs:
+        exp = _experiment(prog, days)
         sc = exp.scenario("test")
-        opt = OPT(exp.building, progress=False)
+        build_day_problem.cache_clear()
         tic = time.perf_counter()
-        opt.reset(sc)
-        wall = (time.perf_counter() - tic) / sc.n_days
-        st = pd.DataFrame(opt.stats)
-        per_start = np.mean([s / len(opt.starts) for s in st["solve_s"]])
-        rows.append({"bench": f"OPT {prog}", "ours_s_per_day": round(wall, 3),
-                     "per_start_s": round(per_start, 3), "paper_s_per_day": PAPER_OPT_S[prog],
-                     "target_s": 0.5, "iterations_median": float(np.median(np.concatenate(st["iterations_all"]))),
-                     "converged": f"{int(st['success'].sum())}/{len(st)}",
-                     "cost_mean": round(st["objective"].mean(), 3)})
+        OPT(exp.building, progress=False).problem(sc)
+        build_s = time.perf_counter() - tic
+        for label, starts, workers in (("3 starts", ("min_power", "cool", "mid"), 1),
+                                       ("1 start", ("min_power",), 1),
+                                       ("3 starts, 2 workers", ("min_power", "cool", "mid"), 2),
+                                       ("1 start, 2 workers", ("min_power",), 2)):
+            opt = OPT(exp.building, starts=starts, progress=False)
+            r = simulate(opt, sc, exp.building, workers=workers)
+            st = pd.DataFrame(opt.stats)
+            its = np.concatenate(st["iterations_all"]) if "iterations_all" in st else st["iterations"]
+            rows.append({"bench": f"OPT {prog}", "variant": label,
+                         "s_per_day": round(r.controller_time_s / sc.n_days, 3),
+                         "wall_s_per_day": round(r.wall_s / sc.n_days, 3),
+                         "paper_s_per_day": paper_test_s("opt", None, prog), "target_s": 0.5,
+                         "iterations_median": float(np.median(its)), "build_s": round(build_s, 2),
+                         "converged": f"{int(st['success'].sum())}/{len(st)}",
+                         "cost_mean": round(float(r.daily_cost.mean()), 3)})
+    return rows
+
+
+def bench_sim() -> list[dict[str, Any]]:
     exp = build(compose_config(["progress=false"]))
     sc = exp.scenario("test")
     tic = time.perf_counter()
     simulate(Constant(exp.building), sc, exp.building)
     wall = time.perf_counter() - tic
-    rows.append({"bench": "simulator", "ours_s_per_day": round(wall / sc.n_days, 4),
-                 "day_steps_per_s": round(sc.n_days * sc.n_steps / wall)})
+    return [{"bench": "simulator", "variant": f"{sc.n_days} days vectorised",
+             "s_per_day": round(wall / sc.n_days, 4), "day_steps_per_s": round(sc.n_days * sc.n_steps / wall)}]
+
+
+MPC_TARGETS = {("mpc", 48): 2.0, ("mpc", 12): 0.6, ("mpcc", 48): 1.5}
+
+
+def bench_mpc(programs: list[str], days: int, lookaheads: list[int]) -> list[dict[str, Any]]:
+    rows = []
+    for prog in programs:
+        exp = _experiment(prog, days)
+        sc = exp.scenario("test")
+        has_limit, nu = sc.limit is not None, float(sc.nu)
+        opt_cost = simulate(OPT(exp.building, progress=False), sc, exp.building).daily_cost.mean()
+        for name, cls in (("mpc", MPC), ("mpcc", MPCC)):
+            for K in lookaheads:
+                ctrl = cls(exp.building)
+                tic = time.perf_counter()  # one-off graph build / DPP compile, outside the per-day time
+                if name == "mpc":
+                    for warm in (False, True):
+                        ctrl.problem(K, has_limit, nu, warm)
+                else:
+                    build_convex_problem(exp.building, K, has_limit, nu).problem.get_problem_data("CLARABEL")
+                build_s = time.perf_counter() - tic
+                r = simulate(ctrl, sc, exp.building, lookahead=K)
+                st = pd.DataFrame(ctrl.stats)
+                per_day = r.controller_time_s / sc.n_days
+                rows.append({
+                    "bench": f"{name.upper()} {prog}", "variant": f"K={K}", "s_per_day": round(per_day, 3),
+                    "paper_s_per_day": paper_test_s(name, K, prog),
+                    "target_s": MPC_TARGETS.get((name, K), float("nan")),
+                    "solve_ms_median": round(1e3 * st["solve_s"].median(), 2),
+                    "solve_ms_p95": round(1e3 * st["solve_s"].quantile(0.95), 2),
+                    "solver_share": round(float(st["solver_s"].sum() / st["solve_s"].sum()), 2),
+                    "iterations_median": float(st["iterations"].median()),
+                    "failures": int(ctrl.failures), "build_s": round(build_s, 2),
+                    "rel_error_vs_opt": round(float((r.daily_cost.mean() - opt_cost) / opt_cost), 4),
+                })
+                print(pd.DataFrame(rows[-1:]).to_string(index=False, header=len(rows) == 1), flush=True)
+    return rows
+
+
+def main(argv: list[str] | None = None) -> pd.DataFrame:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("sections", nargs="*", default=list(SECTIONS), choices=[[], *SECTIONS])
+    parser.add_argument("--days", type=int, default=3, help="test days per program")
+    parser.add_argument("--programs", nargs="*", default=["tou", "rtp", "pc"])
+    parser.add_argument("--lookaheads", nargs="*", type=int, default=[3, 6, 12, 24, 36, 48])
+    args = parser.parse_args(argv)
+    sections = args.sections or list(SECTIONS)
+    rows: list[dict[str, Any]] = []
+    if "opt" in sections:
+        rows += bench_opt(args.programs, args.days)
+    if "sim" in sections:
+        rows += bench_sim()
+    if "mpc" in sections:
+        rows += bench_mpc(args.programs, args.days, args.lookaheads)
     table = pd.DataFrame(rows)
-    with pd.option_context("display.width", 200, "display.max_columns", 20):
+    with pd.option_context("display.width", 250, "display.max_columns", 30):
         print(table.to_string(index=False))
     return table
 

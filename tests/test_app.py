@@ -22,12 +22,12 @@ def cfg_of(*overrides: str):
 
 
 @pytest.mark.parametrize("group,options", [("program", ["tou", "rtp", "pc"]),
-                                           ("controller", ["opt", "rbc", "replay", "constant"]),
+                                           ("controller", ["opt", "rbc", "replay", "constant", "mpc", "mpcc"]),
                                            ("data", ["greensboro", "miami", "csv"])])
 def test_every_group_composes(group, options):
     for opt in options:
         cfg = cfg_of(f"{group}={opt}", "lookahead=3")
-        assert cfg[group].name == opt and cfg.lookahead == 3
+        assert cfg[group].name == opt.replace("_", "-") and cfg.lookahead == 3
         assert cfg.trainer.name == "none"  # each controller picks its trainer
 
 

@@ -27,15 +27,21 @@ MPC_IPOPT: dict[str, Any] = {
     **DEFAULT_IPOPT,
     "tol": 1e-6,
     "acceptable_tol": 1e-4,
-    "max_iter": 500,
+    "max_iter": 200,
     "mu_strategy": "monotone",
 }
-#: Added when a previous plan exists (all steps but the first of a day).
+#: Added when a previous plan exists (all steps but the first of a day).  The shifted plan is
+#: nearly optimal, so start the barrier small and push the iterate and multipliers off the bounds
+#: as little as possible: 2-3 iterations per solve instead of 8 (measured, K=48, same costs).
+#: MUMPS' scaling and permutation passes cost more than they save on these small, well-scaled systems.
 WARM_IPOPT: dict[str, Any] = {
     "warm_start_init_point": "yes",
-    "mu_init": 1e-3,
-    "warm_start_bound_push": 1e-6,
-    "warm_start_mult_bound_push": 1e-6,
+    "mu_init": 1e-6,
+    "warm_start_bound_push": 1e-9,
+    "warm_start_mult_bound_push": 1e-9,
+    "warm_start_slack_bound_push": 1e-9,
+    "mumps_permuting_scaling": 0,
+    "mumps_scaling": 0,
 }
 
 
@@ -56,25 +62,35 @@ class MPC(RecedingHorizon):
         self._nu = float(scenario.nu)
 
     def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
-        b = self.building
         use_warm = self.warm_start and warm is not None
-        prob = self.problem(win.K, win.limit is not None, self._nu, use_warm)
+        plan, info = self._solve(win, warm if use_warm else None)
+        if plan is None and use_warm:
+            # The aggressive warm start (tiny barrier) occasionally stalls; a cold solve from the
+            # shifted plan's actions is the cheap second try before the caller's fallback.
+            plan, cold = self._solve(win, None, guess=warm.u)
+            info = {**cold, "retried": True, "iterations": info["iterations"] + cold["iterations"]}
+        return plan, info
+
+    def _solve(self, win: Window, warm: Plan | None,
+               guess: np.ndarray | None = None) -> tuple[Plan | None, dict[str, Any]]:
+        """One IPOPT solve: warm (primal and dual from ``warm``) or cold from actions ``guess``."""
+        b = self.building
+        prob = self.problem(win.K, win.limit is not None, self._nu, warm is not None)
         lbu, ubu = win.action_bounds(b)
         lbx, ubx = prob.bounds(b)
         lbx[: lbu.size], ubx[: ubu.size] = lbu.ravel(), ubu.ravel()
         p = prob.params(win.x0, win.w, win.price, win.lo, win.hi, win.limit)
         kw: dict[str, Any] = {}
-        if use_warm:
-            u0 = np.clip(warm.u, lbu, ubu)
+        if warm is not None:
             kw = {"lam_x0": prob.pack(warm.extra["lam_u"], warm.extra["lam_x"]), "lam_g0": warm.extra["lam_g"].ravel()}
-            z0 = prob.pack(u0, warm.x)
+            z0 = prob.pack(np.clip(warm.u, lbu, ubu), warm.x)
         else:
-            u0 = np.tile(b.u_min_power, (win.K, 1))
+            u0 = np.clip(guess, lbu, ubu) if guess is not None else np.tile(b.u_min_power, (win.K, 1))
             z0 = prob.pack(u0, rollout_states(b, win.x0, u0, win.w))
         sol = prob.solver(x0=z0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0, **kw)
         st = prob.solver.stats()
         info = {"success": bool(st["success"]), "status": st["return_status"], "iterations": int(st["iter_count"]),
-                "objective": float(sol["f"])}
+                "objective": float(sol["f"]), "solver_s": float(st.get("t_wall_total", float("nan")))}
         if not st["success"]:
             return None, info
         u, x = prob.unpack(sol["x"].full())

@@ -143,7 +143,8 @@ def solve_convex(cvx: ConvexProblem, solver: str, options: dict[str, Any],
     # instead of setting up a new one.
     raw = chain.solver.solve_via_data(data, True, False, dict(options), solver_cache=cvx.cache)
     status = str(raw.status)
-    info = {"success": status in ("Solved", "AlmostSolved"), "status": status, "iterations": int(raw.iterations)}
+    info = {"success": status in ("Solved", "AlmostSolved"), "status": status, "iterations": int(raw.iterations),
+            "solver_s": float(raw.solve_time)}
     if not info["success"]:
         return None, info
     # The last reduction that records variable offsets maps the solver's primal vector.
@@ -163,7 +164,8 @@ def _solve_standard(cvx: ConvexProblem, solver: str, options: dict[str, Any],
     st = cvx.problem.solver_stats
     ok = cvx.problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
     info = {"success": ok, "status": cvx.problem.status,
-            "iterations": int(st.num_iters) if st and st.num_iters is not None else -1}
+            "iterations": int(st.num_iters) if st and st.num_iters is not None else -1,
+            "solver_s": float(st.solve_time) if st and st.solve_time is not None else float("nan")}
     if not ok:
         return None, info
     return Plan(np.asarray(cvx.U.value), np.asarray(cvx.X.value[1:])), info

@@ -114,7 +114,7 @@ def build_day_problem(building: Building, n_steps: int, has_limit: bool, nu: flo
     p = [x0, ca.vec(W), ca.vec(P), ca.vec(LO), ca.vec(HI)] + ([ca.vec(LIM)] if has_limit else [])
     # z = [u_0 (6), u_1 (6), ..., x_1 (5), x_2 (5), ...]
     z = ca.vertcat(ca.vec(U), ca.vec(X))
-    opts = {"ipopt": {**DEFAULT_IPOPT, **dict(ipopt)}, "print_time": False}
+    opts = {"ipopt": {**DEFAULT_IPOPT, **dict(ipopt)}, "print_time": False, "record_time": True}
     solver = ca.nlpsol("opt_day", "ipopt", {"x": z, "p": ca.vertcat(*p), "f": J, "g": ca.vec(g)}, opts)
     return DayProblem(solver=solver, n_steps=n, has_limit=has_limit)
 
