@@ -11,9 +11,14 @@ per day; MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   IPOPT iterations and the mean cost of each variant.
 * ``sim``: simulator throughput in day-steps per second (31 days x 288 steps).
 * ``mpc``: MPC and MPC-C per-day test time for each lookahead and program,
-  per-solve median and 95th percentile, the solver's own share of the time,
-  iterations per solve, failures, one-off build time, and the relative error
-  vs OPT on the same days (the paper's Figure 7).
+  per-solve median and 95th percentile, the solver's own reported time over
+  the solve's wall time (Clarabel's report can exceed it), iterations per
+  solve, failures, one-off build time, and the relative error vs OPT on the
+  same days (the paper's Figure 7).
+* ``dpc``: DPC trained on TOU with K=3 on the 31 July days: training wall time,
+  the learning curve (cost vs episodes and seconds), test relative error vs OPT
+  on August, seconds until validation came within 2% of OPT (target: <= 120 s),
+  online time per day.
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ from lbcx.controllers.opt import OPT, build_day_problem
 from lbcx.paper import paper_test_s
 from lbcx.simulate import simulate
 
-SECTIONS = ("opt", "sim", "mpc")
+SECTIONS = ("opt", "sim", "mpc", "dpc")
 
 
 def _experiment(program: str, days: int):
@@ -115,14 +120,45 @@ def bench_mpc(programs: list[str], days: int, lookaheads: list[int]) -> list[dic
     return rows
 
 
+def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 100,
+              overrides: tuple[str, ...] = ()) -> list[dict[str, Any]]:
+    """Train DPC on the 31 July days, test on August: curve, wall time, relative error vs OPT."""
+    from lbcx.controllers.dpc import DPC
+
+    exp = build(compose_config([f"program={program}", f"lookahead={K}", "progress=false", "controller=dpc",
+                                f"trainer.epochs={epochs}", *overrides]))
+    train, test = exp.scenario("train"), exp.scenario("test")
+    opt_cost = simulate(OPT(exp.building, progress=False), test, exp.building, workers=2).daily_cost.mean()
+    dpc = exp.controller()
+    assert isinstance(dpc, DPC)
+    tic = time.perf_counter()
+    dpc.fit(train, None, val=test)
+    train_s = time.perf_counter() - tic
+    r = simulate(dpc, test, exp.building, K)
+    curve = pd.DataFrame(dpc.history)
+    print("DPC learning curve (episodes = training days seen):")
+    print(curve[[c for c in ("epoch", "episodes", "wall_s", "train/cost_mean", "val/cost_mean") if c in curve]]
+          .iloc[:: max(1, len(curve) // 12)].to_string(index=False), flush=True)
+    rel = (r.daily_cost.mean() - opt_cost) / opt_cost
+    hit = curve[(curve.get("val/cost_mean", pd.Series(dtype=float)) - opt_cost) / opt_cost <= 0.02]
+    return [{"bench": f"DPC {program}", "variant": f"K={K}, {epochs} epochs", "train_s": round(train_s, 1),
+             "paper_train_s": 3890.5, "target_train_s": 120.0, "s_per_day": round(r.controller_time_s / test.n_days, 4),
+             "paper_s_per_day": paper_test_s("dpc", None, program), "rel_error_vs_opt": round(float(rel), 4),
+             "target_rel_error": 0.02,
+             "s_to_within_2pct": round(float(hit["wall_s"].iloc[0]), 1) if len(hit) else float("nan")}]
+
+
 def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("sections", nargs="*", default=list(SECTIONS), choices=[[], *SECTIONS])
+    parser.add_argument("sections", nargs="*", help=f"any of {', '.join(SECTIONS)} (default: all)")
     parser.add_argument("--days", type=int, default=3, help="test days per program")
     parser.add_argument("--programs", nargs="*", default=["tou", "rtp", "pc"])
     parser.add_argument("--lookaheads", nargs="*", type=int, default=[3, 6, 12, 24, 36, 48])
+    parser.add_argument("--dpc-epochs", type=int, default=100)
     args = parser.parse_args(argv)
     sections = args.sections or list(SECTIONS)
+    if unknown := sorted(set(sections) - set(SECTIONS)):
+        parser.error(f"unknown section(s) {unknown}; expected any of {list(SECTIONS)}")
     rows: list[dict[str, Any]] = []
     if "opt" in sections:
         rows += bench_opt(args.programs, args.days)
@@ -130,6 +166,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
         rows += bench_sim()
     if "mpc" in sections:
         rows += bench_mpc(args.programs, args.days, args.lookaheads)
+    if "dpc" in sections:
+        rows += bench_dpc(epochs=args.dpc_epochs)
     table = pd.DataFrame(rows)
     with pd.option_context("display.width", 250, "display.max_columns", 30):
         print(table.to_string(index=False))

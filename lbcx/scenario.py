@@ -41,6 +41,7 @@ class Observation:
     band_hi: np.ndarray  # [k]
     lookahead: int
     n_steps: int  # steps in the day (the horizon end)
+    hour: float = 0.0  # time of day of step t in hours, [0, 24)
 
     @property
     def horizon(self) -> int:
@@ -62,6 +63,7 @@ class Scenario:
     band_lo: np.ndarray  # [N]
     band_hi: np.ndarray  # [N]
     T0: np.ndarray  # [B, 5]
+    event: tuple[str, str] = ("12:00", "18:00")  # the program's high-cost window (rule-based pre-cooling)
 
     @property
     def n_days(self) -> int:
@@ -92,6 +94,7 @@ class Scenario:
             limit=None if self.limit is None else self.limit[:, sl],
             band_lo=self.band_lo[sl], band_hi=self.band_hi[sl],
             lookahead=lookahead, n_steps=self.n_steps,
+            hour=self.times[t].hour + self.times[t].minute / 60.0,
         )
 
 
@@ -122,5 +125,5 @@ def make_scenario(
         program=program.name, days=days, times=pd.DatetimeIndex(days[0] + offsets),
         w=w, price=prof.price, price_forecast=prof.price_forecast, limit=prof.limit, nu=prof.nu,
         band_lo=inputs.band_lo[sl].copy(), band_hi=inputs.band_hi[sl].copy(),
-        T0=np.broadcast_to(t0, (len(days), 5)).copy(),
+        T0=np.broadcast_to(t0, (len(days), 5)).copy(), event=tuple(program.event),
     )

@@ -157,7 +157,7 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str,
         controller = exp.controller(controller_cfg)
         tic = time.perf_counter()
         if hasattr(controller, "fit"):
-            controller.fit(exp.scenario("train"), mlflow)
+            controller.fit(exp.scenario("train"), mlflow, val=exp.scenario("test"))
         train_s = time.perf_counter() - tic
         rollout, daily = evaluate(exp, controller, exp.scenario("test"))
         cost_mean = float(daily["cost"].mean())

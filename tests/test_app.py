@@ -117,10 +117,32 @@ def test_failed_run_is_marked_failed(store, tmp_path):
 
 
 @pytest.mark.slow
-def test_multirun_two_jobs(store, tmp_path):
-    cmd = [sys.executable, str(ROOT / "run.py"), "-m", "controller=rbc,constant", *SHORT,
-           f"mlflow.tracking_uri={store}", "baseline=false", f"hydra.sweep.dir={tmp_path}/sweep"]
-    out = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+def test_multirun_grid(store, tmp_path):
+    """`run.py -m controller=opt,rbc program=tou,rtp,pc`: six runs, each RBC scored against its program's OPT."""
+    cmd = [sys.executable, str(ROOT / "run.py"), "-m", "controller=opt,rbc", "program=tou,rtp,pc", *SHORT,
+           f"mlflow.tracking_uri={store}", f"hydra.sweep.dir={tmp_path}/sweep"]
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
-    runs = _runs(store)
-    assert sorted(runs["tags.controller"]) == ["constant", "rbc"] and set(runs["status"]) == {"FINISHED"}
+    for program in ("tou", "rtp", "pc"):
+        runs = _runs(store, program)
+        assert sorted(runs["tags.controller"]) == ["opt", "rbc"] and set(runs["status"]) == {"FINISHED"}
+        opt = runs[runs["tags.controller"] == "opt"].iloc[0]
+        rbc = runs[runs["tags.controller"] == "rbc"].iloc[0]
+        rel = rbc["metrics.test/cost_mean"] / opt["metrics.test/cost_mean"] - 1
+        assert rbc["metrics.test/rel_error_vs_opt"] == pytest.approx(rel) and rel > 0
+
+
+def test_rbc_grid_search_through_the_app(store):
+    """`trainer=rbc_grid` tunes the RBC schedule on the training days and logs the choice."""
+    grid = "trainer.grid={precool_start: ['08:00', '10:00'], precool_sp: [21.5], occupied_sp: [24.0], " \
+           "p_flow: [0.5, 1.0], p_temp: [1.0]}"
+    table = run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}", "controller=rbc", "trainer=rbc_grid", grid,
+                       "baseline=false"))
+    r = _runs(store).iloc[0]
+    assert r["params.trainer.name"] == "rbc_grid" and r["metrics.train/cost_mean"] > 0
+    arts = {a.path for a in mlflow.MlflowClient().list_artifacts(r["run_id"])}
+    assert {"rbc_schedule.yaml", "rbc_grid.csv"} <= arts
+    chosen = mlflow.artifacts.load_dict(f"runs:/{r['run_id']}/rbc_schedule.yaml")["schedules"]["tou"]
+    assert chosen["p_flow"] in (0.5, 1.0)
+    assert any(sp in chosen["setpoints"] for sp in (["08:00", 21.5], ["10:00", 21.5]))
+    assert table["cost_mean"].iloc[0] > 0

@@ -6,6 +6,9 @@ _target_: lbcx.controllers.rbc.RBC
 name: rbc
 program: ${program.name}
 band_width: 0.5
+# trainer=rbc_grid re-tunes the schedule on the training days (see conf/trainer/rbc_grid.yaml).
+trainer: ${trainer}
+progress: ${progress}
 schedules:
   # make rbc-search, training cost means: tou 965.06, rtp 1078.68, pc 6205.67 (best of 330 each).
   tou: {setpoints: [["00:00", 27.5], ["06:00", 20.5], ["12:00", 24.0], ["18:00", 27.5]], p_flow: 0.5, p_temp: 1.0}

@@ -1,10 +1,11 @@
 """The few operations that differ between numpy, torch and casadi.
 
 The physics in :mod:`lbcx.building.physics` is written with plain arithmetic
-on per-zone columns, so the same function builds a numpy array, a batched and
-differentiable torch tensor, or a casadi expression graph.  Only column
-access, stacking and ``max(., 0)`` need a backend-specific spelling, and they
-live here.  Layout conventions: numpy/torch arrays carry the feature on the
+on zone vectors, so the same function builds a numpy array, a batched and
+differentiable torch tensor, a casadi expression graph or (for the convex
+twin's cost) a cvxpy expression.  Only feature slicing, products with
+constant vectors, sums over zones and ``max(., 0)`` need a backend-specific
+spelling, and they live here.  Layout conventions: numpy/torch arrays carry the feature on the
 last axis (``[..., 5]`` states, ``[..., 6]`` actions/exogenous inputs); casadi
 symbols are column vectors (``5x1``, ``6x1``).
 """
@@ -20,30 +21,48 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Ops:
-    """Backend operations used by the physics."""
+    """Backend operations used by the physics (feature axis = last axis, or casadi's rows)."""
 
     name: str
-    col: Callable[[Any, int], Any]
-    stack: Callable[[Sequence[Any]], Any]
+    col: Callable[[Any, int], Any]  # one feature, axis dropped: a[..., i]
+    cols: Callable[[Any, int, int], Any]  # a feature range, axis kept: a[..., i:j]
+    take: Callable[[Any, Sequence[int]], Any]  # features by index: a[..., idx]
+    sum: Callable[[Any], Any]  # sum over the feature axis (dropped)
+    scale: Callable[[Any, Sequence[float]], Any]  # elementwise times a constant feature vector
+    shift: Callable[[Any, Sequence[float]], Any]  # elementwise plus a constant feature vector
     relu: Callable[[Any], Any]
+    expand: Callable[[Any], Any]  # per-batch values -> broadcastable over features: a[..., None]
 
 
 NUMPY = Ops(
     name="numpy",
     col=lambda a, i: a[..., i],
-    stack=lambda xs: np.stack(xs, axis=-1),
+    cols=lambda a, i, j: a[..., i:j],
+    take=lambda a, idx: a[..., list(idx)],
+    sum=lambda a: np.sum(a, axis=-1),
+    scale=lambda a, c: a * np.asarray(c),
+    shift=lambda a, c: a + np.asarray(c),
     relu=lambda a: np.maximum(a, 0.0),
+    expand=lambda a: np.asarray(a)[..., None],
 )
 
 
 def _torch_ops() -> Ops:
     import torch
 
+    def const(a: Any, c: Sequence[float]) -> Any:
+        return torch.as_tensor(c, dtype=a.dtype, device=a.device)
+
     return Ops(
         name="torch",
         col=lambda a, i: a[..., i],
-        stack=lambda xs: torch.stack(list(xs), dim=-1),
+        cols=lambda a, i, j: a[..., i:j],
+        take=lambda a, idx: a[..., list(idx)],
+        sum=lambda a: a.sum(dim=-1),
+        scale=lambda a, c: a * const(a, c),
+        shift=lambda a, c: a + const(a, c),
         relu=torch.relu,
+        expand=lambda a: a[..., None],
     )
 
 
@@ -53,21 +72,30 @@ def _casadi_ops() -> Ops:
     return Ops(
         name="casadi",
         col=lambda a, i: a[i],
-        stack=lambda xs: ca.vertcat(*xs),
+        cols=lambda a, i, j: a[i:j],
+        take=lambda a, idx: a[list(idx)],
+        sum=ca.sum1,
+        scale=lambda a, c: a * ca.DM(list(c)),
+        shift=lambda a, c: a + ca.DM(list(c)),
         relu=lambda a: ca.fmax(a, 0.0),
+        expand=lambda a: a,
     )
 
 
 def _cvxpy_ops() -> Ops:
-    # Per-stage use: vectors are one stage's 1-D expressions, so a column is a scalar
-    # expression and ``*`` stays scalar multiplication.
+    # Per-stage use: one stage's 1-D expressions (MPC-C), so the feature axis is the only axis.
     import cvxpy as cp
 
     return Ops(
         name="cvxpy",
         col=lambda a, i: a[i],
-        stack=lambda xs: cp.hstack(list(xs)),
+        cols=lambda a, i, j: a[i:j],
+        take=lambda a, idx: a[list(idx)],
+        sum=cp.sum,
+        scale=lambda a, c: cp.multiply(np.asarray(c), a),
+        shift=lambda a, c: a + np.asarray(c),
         relu=cp.pos,
+        expand=lambda a: a,
     )
 
 

@@ -112,41 +112,35 @@ class Building:
         return (np.asarray(T, dtype=float) - np.array(self.mean_output)) / np.array(self.C)
 
 
-def zone_temps(b: Building, x: Any, ops: Ops = NUMPY) -> list[Any]:
-    """Per-zone temperatures ``T_z = C_z x_z + mean_z`` as a list of columns."""
-    return [b.C[z] * ops.col(x, z) + b.mean_output[z] for z in range(N_ZONES)]
-
-
 def temps(b: Building, x: Any, ops: Ops = NUMPY) -> Any:
-    """Zone temperatures stacked like ``x``."""
-    return ops.stack(zone_temps(b, x, ops))
+    """Zone temperatures ``T = C x + mean_output``, shaped like ``x``."""
+    return ops.shift(ops.scale(x, b.C), b.mean_output)
 
 
-def _update(b: Building, x: Any, w: Any, T: list[Any], cooling: list[Any], ops: Ops) -> Any:
-    """``x' = A x + B^T features``, with the cooling feature supplied by the caller."""
-    t_oa = ops.col(w, 0)
-    new = []
-    for z in range(N_ZONES):
-        new.append(
-            b.A[z] * ops.col(x, z)
-            + b.B[0][z] * (t_oa - T[z])
-            + b.B[1][z] * cooling[z]
-            + b.B[2][z] * (T[b.neighbor[z]] - T[z])
-            + b.B[3][z] * ops.col(w, 1 + z)
-        )
-    return ops.stack(new)
+#: Historical name of :func:`temps`.
+zone_temps = temps
+
+
+def _update(b: Building, x: Any, w: Any, T: Any, cooling: Any, ops: Ops) -> Any:
+    """``x' = A x + B^T features`` for all zones at once, with the cooling feature given by the caller."""
+    t_oa = ops.cols(w, 0, 1)
+    return (ops.scale(x, b.A)
+            + ops.scale(t_oa - T, b.B[0])
+            + ops.scale(cooling, b.B[1])
+            + ops.scale(ops.take(T, b.neighbor) - T, b.B[2])
+            + ops.scale(ops.cols(w, 1, 1 + N_ZONES), b.B[3]))
 
 
 def step(b: Building, x: Any, u: Any, w: Any, ops: Ops = NUMPY) -> Any:
     """Exact bilinear ROM: the next state from state, action and exogenous input."""
-    T = zone_temps(b, x, ops)
-    t_s = ops.col(u, N_ZONES)
-    cooling = [ops.col(u, z) * (t_s - T[z]) for z in range(N_ZONES)]
+    T = temps(b, x, ops)
+    cooling = ops.cols(u, 0, N_ZONES) * (ops.cols(u, N_ZONES, N_ACTIONS) - T)
     return _update(b, x, w, T, cooling, ops)
 
 
 def total_flow(u: Any, ops: Ops = NUMPY) -> Any:
-    return sum(ops.col(u, z) for z in range(N_ZONES))
+    """``sum(m)``, the supply air flow of all zones (kg/s)."""
+    return ops.sum(ops.cols(u, 0, N_ZONES))
 
 
 def power(b: Building, u: Any, w: Any, ops: Ops = NUMPY) -> tuple[Any, Any, Any]:
@@ -189,9 +183,10 @@ def cost_terms(
     if p_total is None:
         p_total = power(b, u, w, ops)[2]
     energy = price * p_total * b.dt_h
-    comfort = b.comfort_penalty * sum(
-        band_deviation(Tz, lo, hi, ops) ** 2 for Tz in zone_temps(b, x, ops)
-    )
+    T = temps(b, x, ops)
+    if not isinstance(lo, (int, float)):
+        lo, hi = ops.expand(lo), ops.expand(hi)  # one band value per batch entry: broadcast over zones
+    comfort = b.comfort_penalty * ops.sum(band_deviation(T, lo, hi, ops) ** 2)
     terms = {"energy_cost": energy, "comfort_cost": comfort}
     total = energy + comfort
     if limit is not None:
@@ -218,15 +213,10 @@ def step_linearized(b: Building, x: Any, u: Any, w: Any, u_bar: Any, T_bar: Any,
     ``T_bar``); the rest of the model is already affine.  Equals
     :func:`step` at ``u = u_bar, T = T_bar``.
     """
-    T = zone_temps(b, x, ops)
-    t_s = ops.col(u, N_ZONES)
-    ts_bar = ops.col(u_bar, N_ZONES)
-    cooling = []
-    for z in range(N_ZONES):
-        m_bar, tz_bar = ops.col(u_bar, z), ops.col(T_bar, z)
-        cooling.append(
-            (ts_bar - tz_bar) * ops.col(u, z) + m_bar * (t_s - ts_bar) - m_bar * (T[z] - tz_bar)
-        )
+    T = temps(b, x, ops)
+    m, t_s = ops.cols(u, 0, N_ZONES), ops.cols(u, N_ZONES, N_ACTIONS)
+    m_bar, ts_bar = ops.cols(u_bar, 0, N_ZONES), ops.cols(u_bar, N_ZONES, N_ACTIONS)
+    cooling = (ts_bar - T_bar) * m + m_bar * (t_s - ts_bar) - m_bar * (T - T_bar)
     return _update(b, x, w, T, cooling, ops)
 
 

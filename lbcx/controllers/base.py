@@ -5,7 +5,9 @@ with the :class:`~lbcx.building.Building` and its own parameters, then:
 
 * ``reset(scenario)`` once per batch of days;
 * ``act(obs) -> [B, 6]`` at every step, batched over days;
-* learners also ``fit(train_scenario, tracker)``.
+* learners also ``fit(train_scenario, tracker, val=test_scenario)``: train on the
+  training days, log curves and checkpoints to the tracker (the ``mlflow``
+  module in a run), score checkpoints on ``val``.
 
 Causal controllers must decide from the observation alone.  ``reset`` sees the
 whole scenario so a controller can size buffers; only the OPT baseline (an
@@ -37,4 +39,4 @@ class Controller(Protocol):
 class Learner(Controller, Protocol):
     """A controller with offline training on training days."""
 
-    def fit(self, train: Scenario, tracker: Any = None) -> None: ...
+    def fit(self, train: Scenario, tracker: Any = None, val: Scenario | None = None) -> None: ...

@@ -51,6 +51,10 @@ class RBC:
     program: str
     schedules: Mapping[str, Mapping[str, Any]]
     band_width: float = 0.5
+    #: The trainer config; with a ``grid`` (``trainer=rbc_grid``) :meth:`fit` re-tunes the schedule
+    #: on the training days instead of using the stored one.
+    trainer: Mapping[str, Any] | None = None
+    progress: bool = False
     name: str = "rbc"
     _sp_hi: np.ndarray | None = field(default=None, init=False, repr=False)
 
@@ -58,7 +62,26 @@ class RBC:
         if self.program not in self.schedules:
             raise ValueError(f"controller.schedules has no entry for program {self.program!r} "
                              f"(have {sorted(self.schedules)})")
-        sched = self.schedules[self.program]
+        self._use(self.schedules[self.program])
+
+    def fit(self, train: Scenario, tracker: Any = None, val: Scenario | None = None) -> None:
+        """Grid-search the schedule on ``train`` when the trainer gives a grid; log the table and choice."""
+        grid = (self.trainer or {}).get("grid")
+        if grid is None:
+            return
+        try:
+            space = RBCGrid(**{k: tuple(v) if isinstance(v, list) else v for k, v in grid.items()})
+        except TypeError as err:
+            raise ValueError(f"trainer.grid: {err}") from err
+        best, table = grid_search(self.building, train, train.event[0], space, progress=self.progress)
+        self.schedules = {**self.schedules, self.program: best}
+        self._use(best)
+        if tracker is not None:
+            tracker.log_dict({"schedules": {self.program: best}}, "rbc_schedule.yaml")
+            tracker.log_text(table.sort_values("cost_mean").to_csv(index=False), "rbc_grid.csv")
+            tracker.log_metric("train/cost_mean", float(table["cost_mean"].min()))
+
+    def _use(self, sched: Mapping[str, Any]) -> None:
         self.setpoints = [list(p) for p in sched["setpoints"]]
         self.p_flow = float(sched.get("p_flow", 1.0))
         self.p_temp = float(sched.get("p_temp", 1.0))

@@ -1,0 +1,268 @@
+"""DPC: differentiable predictive control (paper sections 3.5, 4.3; eq. 13).
+
+A policy network maps the features of eq. 14 (:mod:`lbcx.features`) to an
+action in the box.  It is trained offline by rolling it out in closed loop
+through the *exact* plant written in torch (the one physics of
+:mod:`lbcx.building.physics`) over whole training days, batched, and
+descending the gradient of the realised mean daily cost.  Online it is one
+forward pass per step.
+
+Read top to bottom: the policy, the differentiable rollout, the training loop
+(curves, checkpoints, resume), then the controller interface.
+
+The sigmoid output keeps every action inside the box, so the action-bound
+penalty of eq. 13 is identically zero here and is not computed.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import tempfile
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm.auto import tqdm
+
+from lbcx.building import physics as phy
+from lbcx.building.backends import get_ops
+from lbcx.building.physics import Building
+from lbcx.features import Features
+from lbcx.scenario import Observation, Scenario
+
+log = logging.getLogger(__name__)
+
+#: Trainer defaults (conf/trainer/dpc.yaml overrides them).
+TRAINER_DEFAULTS: dict[str, Any] = {
+    "epochs": 100, "lr": 1e-3, "batch_days": 8, "val_every": 5, "checkpoint_every": 5,
+    "grad_clip": 10.0, "resume_from": None, "dtype": "float32",
+}
+
+
+# --- the policy -------------------------------------------------------------------------------
+class Policy(nn.Module):
+    """MLP with ReLU hidden layers; sigmoid output scaled into ``[lb, ub]``."""
+
+    def __init__(self, n_in: int, hidden: Sequence[int], lb: np.ndarray, ub: np.ndarray):
+        super().__init__()
+        layers: list[nn.Module] = []
+        for h in hidden:
+            layers += [nn.Linear(n_in, h), nn.ReLU()]
+            n_in = h
+        layers.append(nn.Linear(n_in, len(lb)))
+        self.net = nn.Sequential(*layers)
+        self.register_buffer("lb", torch.as_tensor(lb, dtype=torch.float64))
+        self.register_buffer("span", torch.as_tensor(ub - lb, dtype=torch.float64))
+
+    def forward(self, feats: torch.Tensor) -> torch.Tensor:
+        return self.lb + self.span * torch.sigmoid(self.net(feats))
+
+
+# --- the differentiable closed loop ----------------------------------------------------------
+@dataclass
+class Batch:
+    """One scenario's arrays as tensors, plus its tabulated exogenous features."""
+
+    x0: torch.Tensor  # [B, 5]
+    w: torch.Tensor  # [B, N, 6]
+    price: torch.Tensor  # [B, N] charged
+    limit: torch.Tensor | None  # [B, N]
+    lo: torch.Tensor  # [N]
+    hi: torch.Tensor
+    exo: torch.Tensor  # [N, B, F]
+    nu: float
+
+    def days(self, idx: np.ndarray) -> Batch:
+        i = torch.as_tensor(idx)
+        return Batch(self.x0[i], self.w[i], self.price[i], None if self.limit is None else self.limit[i],
+                     self.lo, self.hi, self.exo[:, i], self.nu)
+
+
+def to_batch(scenario: Scenario, building: Building, features: Features, dtype: torch.dtype,
+             device: str) -> Batch:
+    def t(a: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(np.asarray(a), dtype=dtype, device=device)
+
+    return Batch(t(building.state_from_temps(scenario.T0)), t(scenario.w), t(scenario.price),
+                 None if scenario.limit is None else t(scenario.limit), t(scenario.band_lo), t(scenario.band_hi),
+                 t(features.exogenous_table(scenario, building)), float(scenario.nu))
+
+
+def rollout(policy: nn.Module, batch: Batch, building: Building, features: Features,
+            actions: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """Closed loop on the exact torch plant: daily costs ``[B]`` and actions ``[B, N, 6]``.
+
+    ``actions`` replaces the policy (used to check the rollout against the simulator).
+    """
+    ops = get_ops("torch")
+    x = batch.x0
+    total = torch.zeros(x.shape[0], dtype=x.dtype, device=x.device)
+    us = []
+    for t in range(batch.w.shape[1]):
+        T = phy.temps(building, x, ops)
+        if actions is None:
+            u = policy(torch.cat([*features.state(x, T), batch.exo[t]], dim=1)).to(x.dtype)
+        else:
+            u = actions[:, t]
+        w_t = batch.w[:, t]
+        limit = None if batch.limit is None else batch.limit[:, t]
+        total = total + phy.stage_cost(building, x, u, w_t, batch.price[:, t], batch.lo[t], batch.hi[t],
+                                       limit, batch.nu, ops)
+        x = phy.step(building, x, u, w_t, ops)
+        us.append(u)
+    return total, torch.stack(us, dim=1)
+
+
+# --- the controller and its training loop ----------------------------------------------------
+@dataclass
+class DPC:
+    """A policy trained by back-propagating the realised cost through the exact plant."""
+
+    building: Building
+    program: str
+    lookahead: int
+    hidden: Sequence[int] | None = None
+    hidden_by_program: Mapping[str, Sequence[int]] = field(
+        default_factory=lambda: {"tou": (512, 512), "rtp": (512, 512), "pc": (32, 32)})
+    trainer: Mapping[str, Any] = field(default_factory=dict)
+    #: A run id: load its best checkpoint and skip training.
+    checkpoint: str | None = None
+    seed: int = 0
+    device: str = "cpu"
+    progress: bool = True
+    name: str = "dpc"
+    history: list[dict[str, float]] = field(default_factory=list, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        unknown = set(self.trainer) - set(TRAINER_DEFAULTS) - {"name"}
+        if unknown:
+            raise ValueError(f"trainer: unknown key(s) {sorted(unknown)}; expected {sorted(TRAINER_DEFAULTS)}")
+        self.cfg = {**TRAINER_DEFAULTS, **{k: v for k, v in self.trainer.items() if k != "name"}}
+        if self.cfg["dtype"] not in ("float32", "float64"):
+            raise ValueError(f"trainer.dtype={self.cfg['dtype']!r}: expected float32 or float64")
+        self.dtype = getattr(torch, self.cfg["dtype"])
+        self.features = Features(self.program, self.lookahead)
+        torch.manual_seed(self.seed)
+        hidden = self.hidden if self.hidden is not None else self.hidden_by_program.get(self.program, (512, 512))
+        self.policy = Policy(self.features.size, list(hidden), self.building.lb, self.building.ub)
+        self.policy.to(device=self.device, dtype=self.dtype)
+        self.optimizer = torch.optim.Adam(self.policy.parameters(), lr=float(self.cfg["lr"]))
+
+    # checkpoints: policy + optimizer + epoch + the curve so far
+    def state(self, epoch: int, episodes: int) -> dict[str, Any]:
+        return {"policy": self.policy.state_dict(), "optimizer": self.optimizer.state_dict(), "epoch": epoch,
+                "episodes": episodes, "history": self.history, "features": self.features.size}
+
+    def load(self, ckpt: Mapping[str, Any]) -> tuple[int, int]:
+        if ckpt.get("features") != self.features.size:
+            raise ValueError(f"checkpoint has {ckpt.get('features')} input features, this program and "
+                             f"lookahead need {self.features.size}")
+        self.policy.load_state_dict(ckpt["policy"])
+        self.optimizer.load_state_dict(ckpt["optimizer"])
+        self.history = list(ckpt.get("history", []))
+        return int(ckpt["epoch"]), int(ckpt["episodes"])
+
+    def fit(self, train: Scenario, tracker: Any = None, val: Scenario | None = None) -> None:
+        """Adam on the mean daily cost of shuffled batches of training days (eq. 13)."""
+        if self.checkpoint:
+            self.load(_download(self.checkpoint, "best.pt"))
+            log.info("DPC: loaded the best checkpoint of run %s; no training", self.checkpoint)
+            return
+        cfg = self.cfg
+        data = to_batch(train, self.building, self.features, self.dtype, self.device)
+        val_data = None if val is None else to_batch(val, self.building, self.features, self.dtype, self.device)
+        start, episodes, best, best_state = 0, 0, float("inf"), None
+        if cfg["resume_from"]:
+            # The best so far comes along, so the resumed run's best.pt is never worse than the old one.
+            prev_best = _download(cfg["resume_from"], "best.pt")
+            start, episodes = self.load(_download(cfg["resume_from"], "last.pt"))
+            start += 1
+            best, best_state = _score(prev_best["history"], val_data is not None), prev_best
+            if tracker is not None:
+                _upload(tracker, prev_best, "best.pt")
+                for row in self.history:  # the curve so far, so the new run shows the whole of it
+                    tracker.log_metrics(_metrics(row), step=row["episodes"])
+            log.info("DPC: resuming run %s at epoch %d", cfg["resume_from"], start)
+        rng = np.random.default_rng(self.seed + start)
+        B, bs = train.n_days, min(int(cfg["batch_days"]), train.n_days)
+        wall0 = time.perf_counter() - (self.history[-1]["wall_s"] if self.history else 0.0)
+        bar = tqdm(range(start, int(cfg["epochs"])), desc="DPC epochs", disable=not self.progress, leave=False)
+        for epoch in bar:
+            self.policy.train()
+            order, costs = rng.permutation(B), []
+            for i in range(0, B, bs):
+                daily, _ = rollout(self.policy, data.days(order[i:i + bs]), self.building, self.features)
+                loss = daily.mean()
+                self.optimizer.zero_grad()
+                loss.backward()
+                nn.utils.clip_grad_norm_(self.policy.parameters(), float(cfg["grad_clip"]))
+                self.optimizer.step()
+                costs.extend(daily.detach().cpu().tolist())
+                episodes += len(daily)
+            row = {"epoch": epoch, "episodes": episodes, "wall_s": time.perf_counter() - wall0,
+                   "train/cost_mean": float(np.mean(costs))}
+            last = epoch == int(cfg["epochs"]) - 1
+            if val_data is not None and (epoch % int(cfg["val_every"]) == 0 or last):
+                row["val/cost_mean"] = self.evaluate(val_data)
+            self.history.append(row)
+            bar.set_postfix(cost=f"{row['train/cost_mean']:.1f}", val=f"{row.get('val/cost_mean', float('nan')):.1f}")
+            score = _score([row], val_data is not None)
+            improved = score < best
+            if improved:
+                best, best_state = score, copy.deepcopy(self.state(epoch, episodes))
+            if tracker is not None:
+                tracker.log_metrics(_metrics(row), step=episodes)
+                if improved:
+                    _upload(tracker, best_state, "best.pt")
+                if epoch % int(cfg["checkpoint_every"]) == 0 or last:
+                    _upload(tracker, self.state(epoch, episodes), "last.pt")
+        if best_state is not None:
+            # Test with the best policy: by validation cost when there are validation days, else by training cost.
+            self.policy.load_state_dict(best_state["policy"])
+
+    @torch.no_grad()
+    def evaluate(self, data: Batch) -> float:
+        self.policy.eval()
+        return float(rollout(self.policy, data, self.building, self.features)[0].mean())
+
+    # the controller interface
+    def reset(self, scenario: Scenario) -> None:
+        self.policy.eval()
+
+    @torch.no_grad()
+    def act(self, obs: Observation) -> np.ndarray:
+        feats = torch.as_tensor(self.features(obs), dtype=self.dtype, device=self.device)
+        return self.policy(feats).cpu().numpy().astype(float)
+
+
+def _score(history: list[dict[str, float]], by_val: bool) -> float:
+    """Best checkpoint criterion over ``history`` rows (inf when none has it)."""
+    key = "val/cost_mean" if by_val else "train/cost_mean"
+    return min((r[key] for r in history if key in r), default=float("inf"))
+
+
+def _metrics(row: dict[str, float]) -> dict[str, float]:
+    return {k: v for k, v in row.items() if "/" in k} | {"train/wall_s": row["wall_s"]}
+
+
+def _upload(tracker: Any, state: dict[str, Any], name: str) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / name
+        torch.save(state, path)
+        tracker.log_artifact(str(path), artifact_path="checkpoints")
+
+
+def _download(run_id: str, name: str) -> dict[str, Any]:
+    import mlflow
+
+    try:
+        path = mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path=f"checkpoints/{name}")
+    except Exception as err:  # mlflow raises several types for a missing run or artifact
+        raise ValueError(f"checkpoint {name} of run {run_id!r} not found in the MLflow store ({err})") from err
+    return torch.load(path, map_location="cpu", weights_only=True)

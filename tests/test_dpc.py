@@ -1,0 +1,115 @@
+"""DPC and the shared features: the torch rollout is the simulator, gradients are right, training tracks."""
+
+from __future__ import annotations
+
+import mlflow
+import numpy as np
+import pytest
+import torch
+
+from lbcx.app import compose_config
+from lbcx.controllers.constant import Constant
+from lbcx.controllers.dpc import DPC, rollout, to_batch
+from lbcx.features import Features
+from lbcx.simulate import simulate
+from lbcx.tracking import run
+
+
+def test_features_layout_and_padding(short_tou, building):
+    f = Features("tou", 4)
+    x = building.state_from_temps(short_tou.T0)
+    obs = short_tou.observe(building, short_tou.n_steps - 2, x, np.zeros((2, 6)), 4)  # 2 steps left
+    v = f(obs)
+    assert v.shape == (2, f.size) == (2, 10 + 6 * 4 + 24 + 2)
+    t_oa = v[:, 10:14]
+    assert np.allclose(t_oa[:, 2:], t_oa[:, 1:2])  # padded by repeating the last forecast
+    assert np.allclose(t_oa[:, 0], (short_tou.w[:, -2, 0] - 24.0) / 6.0)
+    onehot = v[:, 34:58]
+    assert np.all(onehot.sum(1) == 1) and onehot[0, 13] == 1  # 13:50
+    assert Features("rtp", 4).size == f.size + 4 and Features("pc", 4).size == f.size + 4
+    table = f.exogenous_table(short_tou, building)
+    assert np.allclose(table[short_tou.n_steps - 2], v[:, 10:])
+
+
+def test_torch_rollout_is_the_simulator(short_tou, building):
+    rng = np.random.default_rng(0)
+    u = rng.uniform(building.lb, building.ub, size=(2, short_tou.n_steps, 6))
+
+    class Schedule(Constant):
+        def act(self, obs):
+            return u[:, obs.t]
+
+    ref = simulate(Schedule(building), short_tou, building)
+    f = Features("tou", 3)
+    batch = to_batch(short_tou, building, f, torch.float64, "cpu")
+    cost, _ = rollout(None, batch, building, f, actions=torch.as_tensor(u))
+    assert np.allclose(cost.numpy(), ref.daily_cost, rtol=1e-12)
+
+
+def test_gradient_matches_finite_differences(short_tou, building):
+    sc = short_tou.subset([0, 1])
+    sc = type(sc)(**{**sc.__dict__, "w": sc.w[:, :12], "price": sc.price[:, :12],
+                     "price_forecast": sc.price_forecast[:, :12], "band_lo": sc.band_lo[:12],
+                     "band_hi": sc.band_hi[:12], "times": sc.times[:12]})
+    d = DPC(building, "tou", 3, hidden=[8], trainer={"dtype": "float64"}, progress=False)
+    batch = to_batch(sc, building, d.features, torch.float64, "cpu")
+    weight = d.policy.net[0].weight
+
+    def loss() -> torch.Tensor:
+        return rollout(d.policy, batch, building, d.features)[0].mean()
+
+    d.policy.zero_grad()
+    loss().backward()
+    g = weight.grad[3, 1].item()
+    eps = 1e-6
+    with torch.no_grad():
+        weight[3, 1] += eps
+        up = loss().item()
+        weight[3, 1] -= 2 * eps
+        down = loss().item()
+        weight[3, 1] += eps
+    assert g != 0 and (up - down) / (2 * eps) == pytest.approx(g, rel=1e-5)
+
+
+def test_same_seed_same_curve(short_tou, building):
+    curves = []
+    for _ in range(2):
+        d = DPC(building, "tou", 3, hidden=[16], trainer={"epochs": 3, "batch_days": 1}, progress=False)
+        d.fit(short_tou)
+        curves.append([h["train/cost_mean"] for h in d.history])
+    assert curves[0] == curves[1]
+
+
+TRAIN = ["controller=dpc", "lookahead=3", "days.train.limit=2", "days.test.limit=1", "days.start_step=120",
+         "days.n_steps=24", "controller.hidden=[16]", "trainer.val_every=1", "trainer.checkpoint_every=1",
+         "trainer.lr=1e-2", "baseline=false", "progress=false"]
+
+
+def test_training_tracks_checkpoints_and_resumes(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    client = mlflow.MlflowClient(uri)
+    first = run(compose_config([*TRAIN, "trainer.epochs=4", f"mlflow.tracking_uri={uri}"])).iloc[0]
+    rid = first["run_id"]
+    curve = client.get_metric_history(rid, "train/cost_mean")
+    assert [m.step for m in curve] == [2, 4, 6, 8]  # episodes (days) seen
+    assert curve[-1].value < curve[0].value  # training lowers the cost
+    assert len(client.get_metric_history(rid, "val/cost_mean")) == 4
+    assert len(client.get_metric_history(rid, "train/wall_s")) == 4
+    assert {"checkpoints/best.pt", "checkpoints/last.pt"} <= {a.path for a in client.list_artifacts(rid, "checkpoints")}
+    # Resume: the new run continues at epoch 4 and shows the whole curve.
+    second = run(compose_config([*TRAIN, "trainer.epochs=6", f"trainer.resume_from={rid}",
+                                 f"mlflow.tracking_uri={uri}"])).iloc[0]
+    steps = [m.step for m in client.get_metric_history(second["run_id"], "train/cost_mean")]
+    assert steps == [2, 4, 6, 8, 10, 12]
+    # Evaluation alone from the first run's best checkpoint reproduces its test cost.
+    again = run(compose_config([*TRAIN, f"controller.checkpoint={rid}", f"mlflow.tracking_uri={uri}"])).iloc[0]
+    assert again["cost_mean"] == pytest.approx(first["cost_mean"], rel=1e-6)
+    assert client.get_run(again["run_id"]).data.metrics["train/time_s"] < 5
+
+
+def test_bad_checkpoint_is_one_clear_error(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    with pytest.raises(ValueError, match="checkpoint best.pt of run 'nope' not found"):
+        run(compose_config([*TRAIN, "controller.checkpoint=nope", f"mlflow.tracking_uri={uri}"]))
