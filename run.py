@@ -11,13 +11,17 @@ Results go to the MLflow store (default sqlite:///runs/mlflow.db):
 import hydra
 from omegaconf import DictConfig
 
+import lbcx.config  # noqa: F401  registers the config schema (lbcx_schema) with Hydra before composing
+
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> None:
     from lbcx.tracking import run
 
     table = run(cfg)
-    with __import__("pandas").option_context("display.width", 160, "display.max_columns", 20):
+    import pandas as pd
+
+    with pd.option_context("display.width", 160, "display.max_columns", 20):
         print(table.drop(columns="run_id").round(4).to_string(index=False))
 
 

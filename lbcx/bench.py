@@ -120,8 +120,12 @@ def bench_mpc(programs: list[str], days: int, lookaheads: list[int]) -> list[dic
     return rows
 
 
-def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 100,
-              overrides: tuple[str, ...] = ()) -> list[dict[str, Any]]:
+#: The DPC benchmark's training settings (measured best of a few: batch 8, lr 2e-3, 70 epochs).
+DPC_BENCH = ("trainer.lr=2e-3", "trainer.batch_days=8")
+
+
+def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 70,
+              overrides: tuple[str, ...] = DPC_BENCH) -> list[dict[str, Any]]:
     """Train DPC on the 31 July days, test on August: curve, wall time, relative error vs OPT."""
     from lbcx.controllers.dpc import DPC
 
@@ -154,7 +158,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--days", type=int, default=3, help="test days per program")
     parser.add_argument("--programs", nargs="*", default=["tou", "rtp", "pc"])
     parser.add_argument("--lookaheads", nargs="*", type=int, default=[3, 6, 12, 24, 36, 48])
-    parser.add_argument("--dpc-epochs", type=int, default=100)
+    parser.add_argument("--dpc-epochs", type=int, default=70)
     args = parser.parse_args(argv)
     sections = args.sections or list(SECTIONS)
     if unknown := sorted(set(sections) - set(SECTIONS)):

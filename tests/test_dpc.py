@@ -111,5 +111,5 @@ def test_training_tracks_checkpoints_and_resumes(tmp_path, monkeypatch):
 def test_bad_checkpoint_is_one_clear_error(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     uri = f"sqlite:///{tmp_path}/mlflow.db"
-    with pytest.raises(ValueError, match="checkpoint best.pt of run 'nope' not found"):
+    with pytest.raises(ValueError, match=r"checkpoint best\.pt of run 'nope' not found"):
         run(compose_config([*TRAIN, "controller.checkpoint=nope", f"mlflow.tracking_uri={uri}"]))

@@ -12,6 +12,8 @@ hidden: null
 trainer: ${trainer}
 # A run id: evaluate that run's best checkpoint, no training.
 checkpoint: null
+# Initial policy output: mid (middle of the box) or min_power.
+init: mid
 seed: ${seed}
 device: cpu
 progress: ${progress}

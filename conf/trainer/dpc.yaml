@@ -3,6 +3,8 @@
 name: dpc
 epochs: 100
 lr: 1.0e-3
+# constant, or cosine (decays to 0 over the epochs)
+lr_schedule: constant
 # Days per gradient step (31 July days: 4 steps per epoch at 8).
 batch_days: 8
 # Validation on the test days every N epochs (the best checkpoint by validation cost is tested).

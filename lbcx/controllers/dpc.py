@@ -41,7 +41,7 @@ log = logging.getLogger(__name__)
 #: Trainer defaults (conf/trainer/dpc.yaml overrides them).
 TRAINER_DEFAULTS: dict[str, Any] = {
     "epochs": 100, "lr": 1e-3, "batch_days": 8, "val_every": 5, "checkpoint_every": 5,
-    "grad_clip": 10.0, "resume_from": None, "dtype": "float32",
+    "grad_clip": 10.0, "resume_from": None, "dtype": "float32", "lr_schedule": "constant",
 }
 
 
@@ -49,7 +49,8 @@ TRAINER_DEFAULTS: dict[str, Any] = {
 class Policy(nn.Module):
     """MLP with ReLU hidden layers; sigmoid output scaled into ``[lb, ub]``."""
 
-    def __init__(self, n_in: int, hidden: Sequence[int], lb: np.ndarray, ub: np.ndarray):
+    def __init__(self, n_in: int, hidden: Sequence[int], lb: np.ndarray, ub: np.ndarray,
+                 u_init: np.ndarray | None = None):
         super().__init__()
         layers: list[nn.Module] = []
         for h in hidden:
@@ -57,6 +58,13 @@ class Policy(nn.Module):
             n_in = h
         layers.append(nn.Linear(n_in, len(lb)))
         self.net = nn.Sequential(*layers)
+        if u_init is not None:  # see DPC.init
+            # Start near a sensible action (minimum power) instead of the middle of the box,
+            # which overcools at full fan power: the first epochs then refine instead of recover.
+            frac = np.clip((u_init - lb) / (ub - lb), 0.05, 0.95)
+            with torch.no_grad():
+                layers[-1].bias.copy_(torch.as_tensor(np.log(frac / (1 - frac))))
+                layers[-1].weight.mul_(0.1)
         self.register_buffer("lb", torch.as_tensor(lb, dtype=torch.float64))
         self.register_buffer("span", torch.as_tensor(ub - lb, dtype=torch.float64))
 
@@ -133,6 +141,9 @@ class DPC:
     trainer: Mapping[str, Any] = field(default_factory=dict)
     #: A run id: load its best checkpoint and skip training.
     checkpoint: str | None = None
+    #: ``mid``: start at the middle of the box; ``min_power``: output bias near minimum power
+    #: (starts cheaper, ended 0.6% worse on TOU K=3 after 70 epochs).
+    init: str = "mid"
     seed: int = 0
     device: str = "cpu"
     progress: bool = True
@@ -144,13 +155,18 @@ class DPC:
         if unknown:
             raise ValueError(f"trainer: unknown key(s) {sorted(unknown)}; expected {sorted(TRAINER_DEFAULTS)}")
         self.cfg = {**TRAINER_DEFAULTS, **{k: v for k, v in self.trainer.items() if k != "name"}}
+        if self.cfg["lr_schedule"] not in ("cosine", "constant"):
+            raise ValueError(f"trainer.lr_schedule={self.cfg['lr_schedule']!r}: expected cosine or constant")
         if self.cfg["dtype"] not in ("float32", "float64"):
             raise ValueError(f"trainer.dtype={self.cfg['dtype']!r}: expected float32 or float64")
         self.dtype = getattr(torch, self.cfg["dtype"])
+        if self.init not in ("mid", "min_power"):
+            raise ValueError(f"controller.init={self.init!r}: expected mid or min_power")
         self.features = Features(self.program, self.lookahead)
         torch.manual_seed(self.seed)
         hidden = self.hidden if self.hidden is not None else self.hidden_by_program.get(self.program, (512, 512))
-        self.policy = Policy(self.features.size, list(hidden), self.building.lb, self.building.ub)
+        self.policy = Policy(self.features.size, list(hidden), self.building.lb, self.building.ub,
+                             self.building.u_min_power if self.init == "min_power" else None)
         self.policy.to(device=self.device, dtype=self.dtype)
         self.optimizer = torch.optim.Adam(self.policy.parameters(), lr=float(self.cfg["lr"]))
 
@@ -193,7 +209,11 @@ class DPC:
         B, bs = train.n_days, min(int(cfg["batch_days"]), train.n_days)
         wall0 = time.perf_counter() - (self.history[-1]["wall_s"] if self.history else 0.0)
         bar = tqdm(range(start, int(cfg["epochs"])), desc="DPC epochs", disable=not self.progress, leave=False)
+        epochs = int(cfg["epochs"])
         for epoch in bar:
+            if cfg["lr_schedule"] == "cosine":  # large steps early, fine ones at the end
+                for group in self.optimizer.param_groups:
+                    group["lr"] = float(cfg["lr"]) * 0.5 * (1 + np.cos(np.pi * epoch / epochs))
             self.policy.train()
             order, costs = rng.permutation(B), []
             for i in range(0, B, bs):
