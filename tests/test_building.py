@@ -121,6 +121,29 @@ def test_convex_twin_equals_exact_at_linearisation_point(building):
     assert np.abs(phy.step(building, X, far, W) - phy.step_linearized(building, X, far, W, U, T_bar)).max() > 1e-3
 
 
+def test_linear_coefficients_are_the_twin(building):
+    """The affine coefficients a convex solver plans with reproduce the twin exactly (numpy and batched torch)."""
+    rng = np.random.default_rng(5)
+    K = 7
+    w = np.c_[rng.uniform(15, 35, (K, 1)), rng.uniform(0, 4, (K, 5))]
+    u_bar, T_bar = rng.uniform(building.lb, building.ub), rng.uniform(19, 29, 5)
+    F, G, c, g, h = phy.linear_coefficients(building, u_bar, T_bar, w)
+    assert F.shape == (5, 5) and G.shape == (5, 6) and c.shape == (K, 5) and g.shape == (K, 6) and h.shape == (K,)
+    for _ in range(3):
+        x, u = rng.normal(size=5), rng.uniform(building.lb, building.ub)
+        assert np.allclose(x @ F.T + u @ G.T + c, phy.step_linearized(building, x, u, w, u_bar, T_bar), atol=1e-12)
+        assert np.allclose(g @ u + h, phy.chiller_load_linearized(building, u, w, u_bar), atol=1e-12)
+    tw = torch.as_tensor(np.stack([w, w + 1.0]))
+    tub = torch.as_tensor(np.stack([u_bar, u_bar]), dtype=torch.float64).requires_grad_(True)
+    ttb = torch.as_tensor(np.stack([T_bar, T_bar - 1.0]))
+    out = phy.linear_coefficients(building, tub, ttb, tw, get_ops("torch"))
+    ref = phy.linear_coefficients(building, u_bar, T_bar - 1.0, w + 1.0)
+    for a, r in zip(out, ref, strict=True):
+        assert np.allclose(a[1].detach().numpy(), r, atol=1e-12)
+    sum(o.sum() for o in out).backward()
+    assert tub.grad is not None and torch.isfinite(tub.grad).all()
+
+
 def test_building_rejects_bad_bounds(model):
     with pytest.raises(ValueError, match="u_min > u_max for T_supply"):
         phy.Building.from_model(model, u_min=[0.22] * 4 + [0.32, 17.0])

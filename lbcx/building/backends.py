@@ -32,6 +32,7 @@ class Ops:
     shift: Callable[[Any, Sequence[float]], Any]  # elementwise plus a constant feature vector
     relu: Callable[[Any], Any]
     expand: Callable[[Any], Any]  # per-batch values -> broadcastable over features: a[..., None]
+    asarray: Callable[[Any, Any], Any] = lambda like, v: np.asarray(v, dtype=float)  # a constant like ``like``
 
 
 NUMPY = Ops(
@@ -63,6 +64,7 @@ def _torch_ops() -> Ops:
         shift=lambda a, c: a + const(a, c),
         relu=torch.relu,
         expand=lambda a: a[..., None],
+        asarray=const,
     )
 
 

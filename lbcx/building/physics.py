@@ -247,25 +247,36 @@ def power_linearized(b: Building, u: Any, w: Any, u_bar: Any, ops: Ops = NUMPY,
     return p_ch, p_fan, p_ch + p_fan
 
 
-def linear_coefficients(b: Building, u_bar: np.ndarray, T_bar: np.ndarray,
-                        w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Affine coefficients of the convex twin around ``(u_bar, T_bar)`` over stages ``w [K, 6]``.
+def linear_coefficients(b: Building, u_bar: Any, T_bar: Any, w: Any,
+                        ops: Ops = NUMPY) -> tuple[Any, Any, Any, Any, Any]:
+    """Affine coefficients of the convex twin around ``(u_bar, T_bar)`` over stages ``w [..., K, 6]``.
 
     ``x' = F x + G u + c_k`` (:func:`step_linearized`) and chiller load
     ``g_k . u + h_k`` (:func:`chiller_load_linearized`).  Both are affine in
     ``(x, u)``, so evaluating them at the origin and the unit vectors gives
     their coefficients exactly: a convex solver then plans on the very same
     twin, written once here, with the coefficients as its (DPP) parameters.
-    Returns ``F [5, 5], G [5, 6], c [K, 5], g [K, 6], h [K]``.
+    numpy or torch (differentiable in ``u_bar``, ``T_bar``, ``w``; leading batch axes allowed).
+    Returns ``F [..., 5, 5], G [..., 5, 6], c [..., K, 5], g [..., K, 6], h [..., K]``.
     """
     n = N_ZONES + N_ACTIONS
-    pts = np.vstack([np.zeros(n), np.eye(n)])[:, None, :]  # [1 + 11, 1, 11]
-    xs, us, ws = pts[..., :N_ZONES], pts[..., N_ZONES:], np.asarray(w, dtype=float)[None]
-    nxt = step_linearized(b, xs, us, ws, u_bar, T_bar)  # [12, K, 5]
+    basis = np.vstack([np.zeros(n), np.eye(n)])  # [12, 11]: the origin and the unit vectors
+    lead = len(getattr(w, "shape", ())) - 1  # batch axes + the stage axis of w
+    pts = ops.asarray(w, basis.reshape((n + 1,) + (1,) * lead + (n,)))
+    xs, us = pts[..., :N_ZONES], pts[..., N_ZONES:]
+    ub, tb = u_bar[..., None, :], T_bar[..., None, :]  # broadcast over the stage axis
+    nxt = step_linearized(b, xs, us, w, ub, tb, ops)  # [12, ..., K, 5]
     c = nxt[0]
-    F = (nxt[1:1 + N_ZONES, 0] - c[0]).T
-    G = (nxt[1 + N_ZONES:, 0] - c[0]).T
-    load = np.broadcast_to(chiller_load_linearized(b, us, ws, u_bar), (n + 1, ws.shape[1]))
+    F = _swap(nxt[1:1 + N_ZONES, ..., 0, :] - c[..., 0, :])  # [..., 5 (out), 5 (in)]
+    G = _swap(nxt[1 + N_ZONES:, ..., 0, :] - c[..., 0, :])
+    load = chiller_load_linearized(b, us, w, ub, ops) + 0 * ops.col(w, 0)  # broadcast to [12, ..., K]
     h = load[0]
-    g = (load[1 + N_ZONES:] - h).T
+    g = _swap(load[1 + N_ZONES:] - h)  # [..., K, 6]
     return F, G, c, g, h
+
+
+def _swap(a: Any) -> Any:
+    """Move the leading (basis) axis last: ``[j, ..., i] -> [..., i, j]``."""
+    nd = len(a.shape)
+    order = (*range(1, nd), 0)
+    return a.permute(*order) if hasattr(a, "permute") else np.transpose(a, order)

@@ -16,20 +16,16 @@ penalty of eq. 13 is identically zero here and is not computed.
 
 from __future__ import annotations
 
-import copy
 import logging
-import tempfile
-import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 from torch import nn
-from tqdm.auto import tqdm
 
+from lbcx import training
 from lbcx.building import physics as phy
 from lbcx.building.backends import get_ops
 from lbcx.building.physics import Building
@@ -187,30 +183,15 @@ class DPC:
     def fit(self, train: Scenario, tracker: Any = None, val: Scenario | None = None) -> None:
         """Adam on the mean daily cost of shuffled batches of training days (eq. 13)."""
         if self.checkpoint:
-            self.load(_download(self.checkpoint, "best.pt"))
+            self.load(training.download(self.checkpoint, "best.pt"))
             log.info("DPC: loaded the best checkpoint of run %s; no training", self.checkpoint)
             return
         cfg = self.cfg
         data = to_batch(train, self.building, self.features, self.dtype, self.device)
         val_data = None if val is None else to_batch(val, self.building, self.features, self.dtype, self.device)
-        start, episodes, best, best_state = 0, 0, float("inf"), None
-        if cfg["resume_from"]:
-            # The best so far comes along, so the resumed run's best.pt is never worse than the old one.
-            prev_best = _download(cfg["resume_from"], "best.pt")
-            start, episodes = self.load(_download(cfg["resume_from"], "last.pt"))
-            start += 1
-            best, best_state = _score(prev_best["history"], val_data is not None), prev_best
-            if tracker is not None:
-                _upload(tracker, prev_best, "best.pt")
-                for row in self.history:  # the curve so far, so the new run shows the whole of it
-                    tracker.log_metrics(_metrics(row), step=row["episodes"])
-            log.info("DPC: resuming run %s at epoch %d", cfg["resume_from"], start)
-        rng = np.random.default_rng(self.seed + start)
-        B, bs = train.n_days, min(int(cfg["batch_days"]), train.n_days)
-        wall0 = time.perf_counter() - (self.history[-1]["wall_s"] if self.history else 0.0)
-        bar = tqdm(range(start, int(cfg["epochs"])), desc="DPC epochs", disable=not self.progress, leave=False)
-        epochs = int(cfg["epochs"])
-        for epoch in bar:
+        B, bs, epochs = train.n_days, min(int(cfg["batch_days"]), train.n_days), int(cfg["epochs"])
+
+        def epoch_fn(epoch: int, rng: np.random.Generator) -> list[float]:
             if cfg["lr_schedule"] == "cosine":  # large steps early, fine ones at the end
                 for group in self.optimizer.param_groups:
                     group["lr"] = float(cfg["lr"]) * 0.5 * (1 + np.cos(np.pi * epoch / epochs))
@@ -218,33 +199,15 @@ class DPC:
             order, costs = rng.permutation(B), []
             for i in range(0, B, bs):
                 daily, _ = rollout(self.policy, data.days(order[i:i + bs]), self.building, self.features)
-                loss = daily.mean()
                 self.optimizer.zero_grad()
-                loss.backward()
+                daily.mean().backward()
                 nn.utils.clip_grad_norm_(self.policy.parameters(), float(cfg["grad_clip"]))
                 self.optimizer.step()
                 costs.extend(daily.detach().cpu().tolist())
-                episodes += len(daily)
-            row = {"epoch": epoch, "episodes": episodes, "wall_s": time.perf_counter() - wall0,
-                   "train/cost_mean": float(np.mean(costs))}
-            last = epoch == int(cfg["epochs"]) - 1
-            if val_data is not None and (epoch % int(cfg["val_every"]) == 0 or last):
-                row["val/cost_mean"] = self.evaluate(val_data)
-            self.history.append(row)
-            bar.set_postfix(cost=f"{row['train/cost_mean']:.1f}", val=f"{row.get('val/cost_mean', float('nan')):.1f}")
-            score = _score([row], val_data is not None)
-            improved = score < best
-            if improved:
-                best, best_state = score, copy.deepcopy(self.state(epoch, episodes))
-            if tracker is not None:
-                tracker.log_metrics(_metrics(row), step=episodes)
-                if improved:
-                    _upload(tracker, best_state, "best.pt")
-                if epoch % int(cfg["checkpoint_every"]) == 0 or last:
-                    _upload(tracker, self.state(epoch, episodes), "last.pt")
-        if best_state is not None:
-            # Test with the best policy: by validation cost when there are validation days, else by training cost.
-            self.policy.load_state_dict(best_state["policy"])
+            return costs
+
+        val_fn = None if val_data is None else (lambda: self.evaluate(val_data))
+        training.train(self, epoch_fn, val_fn, cfg, tracker, self.seed, self.progress, "DPC epochs")
 
     @torch.no_grad()
     def evaluate(self, data: Batch) -> float:
@@ -259,30 +222,3 @@ class DPC:
     def act(self, obs: Observation) -> np.ndarray:
         feats = torch.as_tensor(self.features(obs), dtype=self.dtype, device=self.device)
         return self.policy(feats).cpu().numpy().astype(float)
-
-
-def _score(history: list[dict[str, float]], by_val: bool) -> float:
-    """Best checkpoint criterion over ``history`` rows (inf when none has it)."""
-    key = "val/cost_mean" if by_val else "train/cost_mean"
-    return min((r[key] for r in history if key in r), default=float("inf"))
-
-
-def _metrics(row: dict[str, float]) -> dict[str, float]:
-    return {k: v for k, v in row.items() if "/" in k} | {"train/wall_s": row["wall_s"]}
-
-
-def _upload(tracker: Any, state: dict[str, Any], name: str) -> None:
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / name
-        torch.save(state, path)
-        tracker.log_artifact(str(path), artifact_path="checkpoints")
-
-
-def _download(run_id: str, name: str) -> dict[str, Any]:
-    import mlflow
-
-    try:
-        path = mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path=f"checkpoints/{name}")
-    except Exception as err:  # mlflow raises several types for a missing run or artifact
-        raise ValueError(f"checkpoint {name} of run {run_id!r} not found in the MLflow store ({err})") from err
-    return torch.load(path, map_location="cpu", weights_only=True)
