@@ -40,7 +40,8 @@ class ConvexProblem:
     K: int
     cache: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
-    def set(self, win: Window, building: Building, theta: np.ndarray | None = None) -> None:
+    def set(self, win: Window, building: Building, theta: np.ndarray | None = None,
+            q: np.ndarray | None = None) -> None:
         """Write one window's numbers into the parameters."""
         F, G, c, g, h = phy.linear_coefficients(building, win.u_prev, win.T0, win.w)
         lbu, ubu = win.action_bounds(building)
@@ -51,18 +52,23 @@ class ConvexProblem:
             values["limit"] = win.limit
         if "theta" in self.params:
             values["theta"] = np.zeros(N_ZONES) if theta is None else theta
+        if "q" in self.params:
+            values["q"] = np.zeros(N_ZONES) if q is None else q
         for k, v in values.items():
             self.params[k].value = np.asarray(v, dtype=float)
 
 
 @lru_cache(maxsize=32)
 def build_convex_problem(building: Building, K: int, has_limit: bool, nu: float,
-                         terminal: bool = False) -> ConvexProblem:
+                         terminal: str | None = None) -> ConvexProblem:
     """Build (once, cached) the DPP problem over ``K`` stages.
 
-    ``terminal`` adds a linear terminal cost ``theta . x_K`` (MPC-CL's learned
-    value of the state left at the end of the horizon).
+    ``terminal`` adds MPC-CL's learned value of the state left at the end of
+    the horizon: ``linear`` ``theta . x_K``, or ``quadratic``
+    ``theta . x_K + sum(q * x_K^2)`` with ``q >= 0`` (convex).
     """
+    if terminal not in (None, "linear", "quadratic"):
+        raise ValueError(f"controller.form={terminal!r}: expected linear or quadratic")
     ops = get_ops("cvxpy")
     P = {
         "x0": cp.Parameter(N_ZONES, name="x0"),
@@ -81,6 +87,8 @@ def build_convex_problem(building: Building, K: int, has_limit: bool, nu: float,
         P["limit"] = cp.Parameter(K, name="limit")
     if terminal:
         P["theta"] = cp.Parameter(N_ZONES, name="theta")
+    if terminal == "quadratic":
+        P["q"] = cp.Parameter(N_ZONES, nonneg=True, name="q")
     U = cp.Variable((K, N_ACTIONS), name="U")
     X = cp.Variable((K + 1, N_ZONES), name="X")
     # Epigraph of the chiller's max(load, 0): the price multiplies the power, and DPP forbids a
@@ -98,6 +106,8 @@ def build_convex_problem(building: Building, K: int, has_limit: bool, nu: float,
     objective = cp.sum(cp.hstack(stage))
     if terminal:
         objective = objective + P["theta"] @ X[K]
+    if terminal == "quadratic":
+        objective = objective + cp.sum(cp.multiply(P["q"], cp.square(X[K])))
     problem = cp.Problem(cp.Minimize(objective), cons)
     if not problem.is_dcp(dpp=True):  # a modelling error, not a user error
         raise RuntimeError("MPC-C problem is not DPP")

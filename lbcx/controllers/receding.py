@@ -45,6 +45,7 @@ class Window:
     hi: np.ndarray  # [K]
     limit: np.ndarray | None  # [K]
     n_valid: int  # stages inside the day; the rest are padding
+    hour: float = 0.0  # time of day of the first stage (h)
 
     @property
     def K(self) -> int:
@@ -58,16 +59,27 @@ class Window:
         return lb, ub
 
 
-def window(obs: Observation, d: int, K: int) -> Window:
-    """Day ``d``'s horizon of ``K`` stages from the observation, padded past the end of the day."""
-    n = obs.horizon
-    pad = K - n
-    w = np.concatenate([obs.w[d], np.repeat(obs.w[d, -1:], pad, axis=0)])
-    price = np.concatenate([obs.price[d], np.zeros(pad)])
-    lo = np.concatenate([obs.band_lo, np.full(pad, OPEN_BAND[0])])
-    hi = np.concatenate([obs.band_hi, np.full(pad, OPEN_BAND[1])])
-    limit = None if obs.limit is None else np.concatenate([obs.limit[d], np.full(pad, OPEN_LIMIT)])
-    return Window(obs.x[d], obs.T[d], obs.u_prev[d], w, price, lo, hi, limit, n)
+def padded(obs: Observation, K: int) -> dict[str, np.ndarray | None]:
+    """All days' horizons as arrays of K stages, padded past the end of the day.
+
+    ``w [B, K, 6]``, ``price [B, K]``, ``limit [B, K]`` or None, ``lo``/``hi [K]``.
+    """
+    pad = K - obs.horizon
+    return {
+        "w": np.concatenate([obs.w, np.repeat(obs.w[:, -1:], pad, axis=1)], axis=1),
+        "price": np.concatenate([obs.price, np.zeros((obs.price.shape[0], pad))], axis=1),
+        "lo": np.concatenate([obs.band_lo, np.full(pad, OPEN_BAND[0])]),
+        "hi": np.concatenate([obs.band_hi, np.full(pad, OPEN_BAND[1])]),
+        "limit": None if obs.limit is None else np.concatenate(
+            [obs.limit, np.full((obs.limit.shape[0], pad), OPEN_LIMIT)], axis=1),
+    }
+
+
+def window(obs: Observation, d: int, K: int, p: dict[str, np.ndarray | None] | None = None) -> Window:
+    """Day ``d``'s horizon of ``K`` stages from the observation (``p``: :func:`padded`, if at hand)."""
+    p = padded(obs, K) if p is None else p
+    return Window(obs.x[d], obs.T[d], obs.u_prev[d], p["w"][d], p["price"][d], p["lo"], p["hi"],
+                  None if p["limit"] is None else p["limit"][d], obs.horizon, obs.hour)
 
 
 @dataclass
@@ -112,8 +124,9 @@ class RecedingHorizon:
     def act(self, obs: Observation) -> np.ndarray:
         K = self.horizon or obs.lookahead
         out = np.empty((obs.x.shape[0], N_ACTIONS))
+        pad = padded(obs, K)
         for d in range(obs.x.shape[0]):
-            win = window(obs, d, K)
+            win = window(obs, d, K, pad)
             prev = self._plans[d]
             warm = prev.shifted() if prev is not None else None
             tic = time.perf_counter()

@@ -1,0 +1,252 @@
+"""MPC-CL: convex MPC with a learned terminal cost (paper sections 3.4, 4.1; eq. 11).
+
+MPC-C's K-step problem plus a terminal cost on the state it leaves at the end
+of the horizon, ``theta_j . x_{t+K}`` (or, with ``form: quadratic``, plus
+``sum(q_j x_{t+K}^2)``, ``q_j >= 0``), one ``theta_j`` per time window ``j``
+of the horizon's end (24 hourly windows by default).  The terminal cost tells
+a short-sighted planner what the state it leaves is worth later: for TOU,
+that a cool building at 12:00 saves peak-price power.
+
+Training (eq. 11): whole training days in closed loop, the problem as a
+cvxpylayers layer choosing each action (all days of a batch in one layer
+call), the exact torch plant stepping, the realised cost accumulated, then
+back-propagation through every solve and the plant -- including the
+linearisation point, which moves with the trajectory -- into ``theta``.
+``tbptt`` optionally cuts the day into chunks with an update after each
+(more updates per solve; the gradient then stops at chunk boundaries).
+
+At test time the learned ``theta`` goes into the plain cvxpy problem of
+MPC-C (the fast path), which is the same problem.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+from lbcx import training
+from lbcx.building import physics as phy
+from lbcx.building.backends import get_ops
+from lbcx.building.physics import N_ZONES
+from lbcx.controllers.mpcc import MPCC, ConvexProblem, build_convex_problem, solve_convex
+from lbcx.controllers.receding import Plan, Window, padded
+from lbcx.scenario import Scenario
+
+log = logging.getLogger(__name__)
+
+TRAINER_DEFAULTS: dict[str, Any] = {
+    "epochs": 3, "lr": 0.05, "batch_days": 31, "val_every": 1, "checkpoint_every": 1,
+    "resume_from": None, "tbptt": None, "layer_solver": "Clarabel", "derivative": "dense",
+}
+
+
+def terminal_window(hour: float, K: int, windows: int) -> int:
+    """Window ``j`` of the horizon's end ``t + K`` (clipped to the end of the day)."""
+    end = min(hour + K / 12.0, 24.0 - 1e-9)
+    return min(int(end * windows / 24.0), windows - 1)
+
+
+@dataclass
+class Horizons:
+    """A scenario's padded horizons at every step, as tensors for the layer and the plant."""
+
+    x0: torch.Tensor  # [B, 5]
+    w: torch.Tensor  # [B, N, 6] realised exogenous inputs
+    price: torch.Tensor  # [B, N] charged
+    limit: torch.Tensor | None  # [B, N]
+    lo: torch.Tensor  # [N]
+    hi: torch.Tensor
+    hw: torch.Tensor  # [N, B, K, 6] forecast windows
+    hprice: torch.Tensor  # [N, B, K] forecast price (>= 0)
+    hlo: torch.Tensor  # [N, K]
+    hhi: torch.Tensor
+    hlimit: torch.Tensor | None  # [N, B, K]
+    lbu: torch.Tensor  # [N, K, 6]
+    ubu: torch.Tensor
+    j: list[int]  # terminal window per step
+    nu: float
+
+    def days(self, idx: np.ndarray) -> Horizons:
+        i = torch.as_tensor(idx)
+        pick = {"x0": self.x0[i], "w": self.w[i], "price": self.price[i], "hw": self.hw[:, i],
+                "hprice": self.hprice[:, i],
+                "limit": None if self.limit is None else self.limit[i],
+                "hlimit": None if self.hlimit is None else self.hlimit[:, i]}
+        return Horizons(**{**self.__dict__, **pick})
+
+
+def horizons(scenario: Scenario, building: phy.Building, K: int, windows: int) -> Horizons:
+    """Tabulate what each step's problem sees, from the same observations the controller gets."""
+    B, N = scenario.n_days, scenario.n_steps
+    x, u = np.zeros((B, N_ZONES)), np.tile(building.u_min_power, (B, 1))
+    rows = []
+    for t in range(N):
+        obs = scenario.observe(building, t, x, u, K)
+        p = padded(obs, K)
+        win = Window(x[0], x[0], u[0], p["w"][0], p["price"][0], p["lo"], p["hi"], None, obs.horizon, obs.hour)
+        lbu, ubu = win.action_bounds(building)
+        rows.append((p, lbu, ubu, terminal_window(obs.hour, K, windows)))
+
+    def t64(a: Any) -> torch.Tensor:
+        return torch.as_tensor(np.asarray(a), dtype=torch.float64)
+
+    return Horizons(
+        x0=t64(building.state_from_temps(scenario.T0)), w=t64(scenario.w), price=t64(scenario.price),
+        limit=None if scenario.limit is None else t64(scenario.limit),
+        lo=t64(scenario.band_lo), hi=t64(scenario.band_hi),
+        hw=t64([r[0]["w"] for r in rows]), hprice=t64([np.maximum(r[0]["price"], 0.0) for r in rows]),
+        hlo=t64([r[0]["lo"] for r in rows]), hhi=t64([r[0]["hi"] for r in rows]),
+        hlimit=None if scenario.limit is None else t64([r[0]["limit"] for r in rows]),
+        lbu=t64([r[1] for r in rows]), ubu=t64([r[2] for r in rows]), j=[r[3] for r in rows],
+        nu=float(scenario.nu),
+    )
+
+
+@dataclass
+class MPCCL(MPCC):
+    """MPC-C plus a learned, time-windowed terminal cost."""
+
+    #: K of training (the experiment's lookahead); ``horizon`` overrides it like for MPC-C.
+    lookahead: int = 12
+    windows: int = 24
+    form: str = "linear"
+    trainer: Mapping[str, Any] = field(default_factory=dict)
+    #: A run id: load its best checkpoint and skip training.
+    checkpoint: str | None = None
+    seed: int = 0
+    progress: bool = True
+    name: str = "mpccl"
+    history: list[dict[str, float]] = field(default_factory=list, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        unknown = set(self.trainer) - set(TRAINER_DEFAULTS) - {"name"}
+        if unknown:
+            raise ValueError(f"trainer: unknown key(s) {sorted(unknown)}; expected {sorted(TRAINER_DEFAULTS)}")
+        if self.form not in ("linear", "quadratic"):
+            raise ValueError(f"controller.form={self.form!r}: expected linear or quadratic")
+        if self.windows < 1:
+            raise ValueError(f"controller.windows={self.windows}: must be >= 1")
+        self.cfg = {**TRAINER_DEFAULTS, **{k: v for k, v in self.trainer.items() if k != "name"}}
+        torch.manual_seed(self.seed)
+        self.theta = torch.zeros(self.windows, N_ZONES, dtype=torch.float64, requires_grad=True)
+        # q = softplus(q_raw) >= 0 keeps the quadratic form convex; starts near 0.
+        self.q_raw = torch.full((self.windows, N_ZONES), -6.0, dtype=torch.float64, requires_grad=True)
+        params = [self.theta] + ([self.q_raw] if self.form == "quadratic" else [])
+        self.optimizer = torch.optim.Adam(params, lr=float(self.cfg["lr"]))
+        self._layers: dict[tuple, Any] = {}
+
+    # --- the planner, as MPC-C with the terminal cost of the horizon's end window
+    def convex_problem(self, win: Window) -> ConvexProblem:
+        return build_convex_problem(self.building, win.K, win.limit is not None, self._nu, terminal=self.form)
+
+    def terminal(self, j: int) -> tuple[np.ndarray, np.ndarray | None]:
+        theta = self.theta[j].detach().numpy()
+        q = torch.nn.functional.softplus(self.q_raw[j]).detach().numpy() if self.form == "quadratic" else None
+        return theta, q
+
+    def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
+        cvx = self.convex_problem(win)
+        theta, q = self.terminal(terminal_window(win.hour, win.K, self.windows))
+        cvx.set(win, self.building, theta=theta, q=q)
+        return solve_convex(cvx, self.solver, self.solver_options, warm is not None)
+
+    # --- training through the layer
+    def layer(self, K: int, has_limit: bool, nu: float) -> tuple[Any, list[str]]:
+        key = (K, has_limit, nu)
+        if key not in self._layers:
+            from cvxpylayers.torch import CvxpyLayer
+
+            cvx = build_convex_problem(self.building, K, has_limit, nu, terminal=self.form)
+            names = list(cvx.params)
+            # diffcp solves the batch and differentiates it; layer_solver is its cone solver.
+            layer = CvxpyLayer(cvx.problem, parameters=[cvx.params[n] for n in names], variables=[cvx.U],
+                               solver="DIFFCP", solver_args={"solve_method": self.cfg["layer_solver"]})
+            self._layers[key] = (layer, names)
+        return self._layers[key]
+
+    def rollout(self, h: Horizons, chunk_done: Any = None) -> torch.Tensor:
+        """Daily realised costs ``[B]`` of the closed loop through the layer and the exact torch plant.
+
+        ``chunk_done(partial_cost)`` is called every ``tbptt`` steps (then the state is detached).
+        """
+        b, ops = self.building, get_ops("torch")
+        K = h.hw.shape[2]
+        layer, names = self.layer(K, h.limit is not None, h.nu)
+        lb, ub = (torch.as_tensor(v, dtype=torch.float64) for v in (b.lb, b.ub))
+        x = h.x0
+        u_prev = torch.as_tensor(b.u_min_power, dtype=torch.float64).expand(x.shape[0], -1)
+        total = torch.zeros(x.shape[0], dtype=torch.float64)
+        chunk = torch.zeros_like(total)
+        tbptt = self.cfg["tbptt"]
+        for t in range(h.w.shape[1]):
+            T = phy.temps(b, x, ops)
+            F, G, c, g, hh = phy.linear_coefficients(b, u_prev, T, h.hw[t], ops)
+            vals = {"x0": x, "F": F, "G": G, "c": c, "g": g, "h": hh, "price": h.hprice[t], "lo": h.hlo[t],
+                    "hi": h.hhi[t], "lbu": h.lbu[t], "ubu": h.ubu[t], "theta": self.theta[h.j[t]],
+                    "limit": None if h.hlimit is None else h.hlimit[t],
+                    "q": torch.nn.functional.softplus(self.q_raw[h.j[t]])}
+            # diffcp's derivative mode only applies (and is only accepted) when a gradient is taken.
+            args = {"mode": self.cfg["derivative"]} if torch.is_grad_enabled() else {}
+            (U,) = layer(*[vals[n] for n in names], solver_args=args)
+            u = torch.maximum(torch.minimum(U[:, 0], ub), lb)
+            limit = None if h.limit is None else h.limit[:, t]
+            cost = phy.stage_cost(b, x, u, h.w[:, t], h.price[:, t], h.lo[t], h.hi[t], limit, h.nu, ops)
+            chunk = chunk + cost
+            x, u_prev = phy.step(b, x, u, h.w[:, t], ops), u
+            if chunk_done is not None and tbptt and (t + 1) % int(tbptt) == 0:
+                chunk_done(chunk)
+                total, chunk = total + chunk.detach(), torch.zeros_like(total)
+                x, u_prev = x.detach(), u_prev.detach()
+        if chunk_done is not None and (not tbptt or h.w.shape[1] % int(tbptt)):
+            chunk_done(chunk)
+        return total + (chunk.detach() if chunk_done is not None else chunk)
+
+    def fit(self, train: Scenario, tracker: Any = None, val: Scenario | None = None) -> None:
+        """Adam on the realised mean daily cost (eq. 11), batches of days drawn without replacement."""
+        if self.checkpoint:
+            self.load(training.download(self.checkpoint, "best.pt"))
+            log.info("MPC-CL: loaded the best checkpoint of run %s; no training", self.checkpoint)
+            return
+        K = self.horizon or self.lookahead
+        data = horizons(train, self.building, K, self.windows)
+        val_data = None if val is None else horizons(val, self.building, K, self.windows)
+        B, bs = train.n_days, min(int(self.cfg["batch_days"]), train.n_days)
+
+        def update(partial: torch.Tensor) -> None:
+            self.optimizer.zero_grad()
+            partial.mean().backward()
+            self.optimizer.step()
+
+        def epoch_fn(epoch: int, rng: np.random.Generator) -> list[float]:
+            order, costs = rng.permutation(B), []
+            for i in range(0, B, bs):
+                costs.extend(self.rollout(data.days(order[i:i + bs]), update).tolist())
+            return costs
+
+        def val_fn() -> float:
+            with torch.no_grad():
+                return float(self.rollout(val_data).mean())
+
+        training.train(self, epoch_fn, val_fn if val_data is not None else None, self.cfg, tracker, self.seed,
+                       self.progress, "MPC-CL epochs")
+
+    def state(self, epoch: int, episodes: int) -> dict[str, Any]:
+        return {"theta": self.theta.detach().clone(), "q_raw": self.q_raw.detach().clone(),
+                "optimizer": self.optimizer.state_dict(), "epoch": epoch, "episodes": episodes,
+                "history": self.history, "windows": self.windows, "form": self.form}
+
+    def load(self, ckpt: Mapping[str, Any]) -> tuple[int, int]:
+        if ckpt.get("windows") != self.windows or ckpt.get("form") != self.form:
+            raise ValueError(f"checkpoint has windows={ckpt.get('windows')}, form={ckpt.get('form')}; this "
+                             f"controller has windows={self.windows}, form={self.form}")
+        with torch.no_grad():
+            self.theta.copy_(ckpt["theta"])
+            self.q_raw.copy_(ckpt["q_raw"])
+        self.optimizer.load_state_dict(ckpt["optimizer"])
+        self.history = list(ckpt.get("history", []))
+        return int(ckpt["epoch"]), int(ckpt["episodes"])
