@@ -69,6 +69,10 @@ def validate(cfg: DictConfig) -> None:
         schema.check_target_keys(OmegaConf.create({"_target_": "lbcx.data.GainsModel", **cfg.building.gains}),
                                  "building.gains"),
     ]
+    trainer_defaults = schema.trainer_defaults(cfg.controller)
+    if trainer_defaults is not None:
+        problems.append(schema.unknown_keys([str(k) for k in cfg.trainer if k != "name"], list(trainer_defaults),
+                                            "trainer"))
     if (msg := next((p for p in problems if p), None)) is not None:
         raise ConfigError(msg)
     if cfg.workers < 1:

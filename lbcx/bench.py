@@ -19,6 +19,8 @@ per day; MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   the learning curve (cost vs episodes and seconds), test relative error vs OPT
   on August, seconds until validation came within 2% of OPT (target: <= 120 s),
   online time per day.
+* ``mpccl``: MPC-CL layer time per call (forward, backward) for K <= 12, the
+  projected epoch time, a short training run and its test error beside MPC-C's.
 """
 
 from __future__ import annotations
@@ -35,10 +37,10 @@ from lbcx.controllers.constant import Constant
 from lbcx.controllers.mpc import MPC
 from lbcx.controllers.mpcc import MPCC, build_convex_problem
 from lbcx.controllers.opt import OPT, build_day_problem
-from lbcx.paper import paper_test_s
+from lbcx.paper import TRAIN_S, paper_test_s
 from lbcx.simulate import simulate
 
-SECTIONS = ("opt", "sim", "mpc", "dpc")
+SECTIONS = ("opt", "sim", "mpc", "dpc", "mpccl")
 
 
 def _experiment(program: str, days: int):
@@ -152,6 +154,51 @@ def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 70,
              "s_to_within_2pct": round(float(hit["wall_s"].iloc[0]), 1) if len(hit) else float("nan")}]
 
 
+def bench_mpccl(lookaheads: list[int], epochs: int = 2, batch_days: int = 8) -> list[dict[str, Any]]:
+    """MPC-CL on TOU: where a training step's time goes, then a short training run per K.
+
+    Per layer call (31 days in one batch): forward solve (with the derivative
+    set-up diffcp's dense mode does there) and backward; the torch plant's
+    share is small (see the ``dpc`` section).  Then ``epochs`` epochs over the
+    July days in batches of ``batch_days``, and the test cost against OPT, MPC
+    and MPC-C at the same K.
+    """
+    from lbcx.controllers.mpccl import horizons
+
+    rows = []
+    for K in lookaheads:
+        exp = build(compose_config(["program=tou", f"lookahead={K}", "progress=false", "controller=mpccl",
+                                    f"trainer.epochs={epochs}", f"trainer.batch_days={batch_days}"]))
+        train, test = exp.scenario("train"), exp.scenario("test")
+        ctrl = exp.controller()
+        h = horizons(train, exp.building, K, ctrl.windows)
+        probe = h.days(np.arange(train.n_days))
+        probe = type(probe)(**{**probe.__dict__, "w": probe.w[:, 144:147], "price": probe.price[:, 144:147],
+                               "limit": None})
+        tic = time.perf_counter()
+        cost = ctrl.rollout(probe)
+        fwd = (time.perf_counter() - tic) / 3
+        tic = time.perf_counter()
+        cost.mean().backward()
+        bwd = (time.perf_counter() - tic) / 3
+        ctrl.optimizer.zero_grad()
+        tic = time.perf_counter()
+        ctrl.fit(train, None, val=None)
+        train_s = time.perf_counter() - tic
+        costs = {"mpccl": simulate(ctrl, test, exp.building, K, workers=2).daily_cost.mean(),
+                 "opt": simulate(OPT(exp.building, progress=False), test, exp.building, workers=2).daily_cost.mean(),
+                 "mpcc": simulate(MPCC(exp.building), test, exp.building, K, workers=2).daily_cost.mean()}
+        rows.append({"bench": "MPC-CL tou", "variant": f"K={K}, {epochs} epochs x {batch_days}-day batches",
+                     "layer_fwd_s_per_call_31_days": round(fwd, 2), "layer_bwd_s_per_call_31_days": round(bwd, 2),
+                     "epoch_s_projected_31x288": round((fwd + bwd) * 288, 0), "train_s": round(train_s, 1),
+                     "paper_train_s": TRAIN_S.get(("mpccl", K), {}).get("tou", float("nan")),
+                     "rel_error_vs_opt": round(float(costs["mpccl"] / costs["opt"] - 1), 4),
+                     "mpcc_rel_error_vs_opt": round(float(costs["mpcc"] / costs["opt"] - 1), 4),
+                     "curve": [round(r["train/cost_mean"], 1) for r in ctrl.history]})
+        print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
+    return rows
+
+
 def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("sections", nargs="*", help=f"any of {', '.join(SECTIONS)} (default: all)")
@@ -172,6 +219,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
         rows += bench_mpc(args.programs, args.days, args.lookaheads)
     if "dpc" in sections:
         rows += bench_dpc(epochs=args.dpc_epochs)
+    if "mpccl" in sections:
+        rows += bench_mpccl([k for k in args.lookaheads if k <= 12] or [3])
     table = pd.DataFrame(rows)
     with pd.option_context("display.width", 250, "display.max_columns", 30):
         print(table.to_string(index=False))

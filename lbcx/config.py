@@ -121,4 +121,12 @@ def check_target_keys(node: DictConfig, where: str, bound: tuple[str, ...] = ())
     return None if var_kw else unknown_keys(keys, allowed, where)
 
 
+def trainer_defaults(node: DictConfig) -> dict[str, Any] | None:
+    """The trainer keys a controller class declares (``trainer_defaults``), if it is a learner."""
+    try:
+        return getattr(get_object(node.get("_target_")), "trainer_defaults", None)
+    except Exception:  # reported by check_target_keys
+        return None
+
+
 register()

@@ -88,6 +88,15 @@ def train(learner: Trainable, epoch_fn: Callable[[int, np.random.Generator], lis
         learner.history = history  # keep the whole curve, not the best checkpoint's prefix
 
 
+def trainer_config(trainer: Any, defaults: dict[str, Any]) -> dict[str, Any]:
+    """The learner's ``trainer`` config over its defaults; unknown keys are refused by name."""
+    given = {k: v for k, v in dict(trainer or {}).items() if k != "name"}
+    unknown = sorted(set(given) - set(defaults))
+    if unknown:
+        raise ValueError(f"trainer: unknown key(s) {unknown}; expected {sorted(defaults)}")
+    return {**defaults, **given}
+
+
 def score(history: list[dict[str, float]], by_val: bool) -> float:
     """Best-checkpoint criterion over ``history`` rows (inf when none has it)."""
     key = "val/cost_mean" if by_val else "train/cost_mean"

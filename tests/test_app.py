@@ -23,12 +23,14 @@ def cfg_of(*overrides: str):
 
 @pytest.mark.parametrize("group,options", [("program", ["tou", "rtp", "pc"]),
                                            ("controller", ["opt", "rbc", "replay", "constant", "mpc", "mpcc"]),
+                                           ("controller", ["dpc", "mpccl"]),
                                            ("data", ["greensboro", "miami", "csv"])])
 def test_every_group_composes(group, options):
     for opt in options:
         cfg = cfg_of(f"{group}={opt}", "lookahead=3")
         assert cfg[group].name == opt.replace("_", "-") and cfg.lookahead == 3
-        assert cfg.trainer.name == "none"  # each controller picks its trainer
+        # each controller picks its trainer: learners their own, the others none
+        assert cfg.trainer.name == (opt if opt in ("dpc", "mpccl") else "none")
 
 
 def test_data_group_picks_the_weather_file():
@@ -61,6 +63,10 @@ def test_data_group_picks_the_weather_file():
         (["+program.nuu=3"], ConfigError, "program.nuu: unknown key"),
         (["+building.params.u_mn=[0]"], ConfigError, r"building.params.u_mn: unknown key \(did you mean 'u_min'\?\)"),
         (["+building.gains.shgcc=0.3"], ConfigError, "building.gains.shgcc: unknown key"),
+        (["controller=dpc", "+trainer.epochz=3"], ConfigError,
+         r"trainer.epochz: unknown key \(did you mean 'epochs'\?\)"),
+        (["controller=mpccl", "+trainer.tbtt=3"], ConfigError,
+         r"trainer.tbtt: unknown key \(did you mean 'tbptt'\?\)"),
     ],
 )
 def test_config_errors_name_the_key(overrides, error, message):

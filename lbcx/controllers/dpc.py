@@ -19,7 +19,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -128,6 +128,9 @@ def rollout(policy: nn.Module, batch: Batch, building: Building, features: Featu
 class DPC:
     """A policy trained by back-propagating the realised cost through the exact plant."""
 
+    #: The trainer keys this learner reads (checked before any work starts).
+    trainer_defaults: ClassVar[dict[str, Any]] = TRAINER_DEFAULTS
+
     building: Building
     program: str
     lookahead: int
@@ -147,10 +150,7 @@ class DPC:
     history: list[dict[str, float]] = field(default_factory=list, init=False, repr=False)
 
     def __post_init__(self) -> None:
-        unknown = set(self.trainer) - set(TRAINER_DEFAULTS) - {"name"}
-        if unknown:
-            raise ValueError(f"trainer: unknown key(s) {sorted(unknown)}; expected {sorted(TRAINER_DEFAULTS)}")
-        self.cfg = {**TRAINER_DEFAULTS, **{k: v for k, v in self.trainer.items() if k != "name"}}
+        self.cfg = training.trainer_config(self.trainer, TRAINER_DEFAULTS)
         if self.cfg["lr_schedule"] not in ("cosine", "constant"):
             raise ValueError(f"trainer.lr_schedule={self.cfg['lr_schedule']!r}: expected cosine or constant")
         if self.cfg["dtype"] not in ("float32", "float64"):

@@ -12,8 +12,11 @@ cvxpylayers layer choosing each action (all days of a batch in one layer
 call), the exact torch plant stepping, the realised cost accumulated, then
 back-propagation through every solve and the plant -- including the
 linearisation point, which moves with the trajectory -- into ``theta``.
-``tbptt`` optionally cuts the day into chunks with an update after each
-(more updates per solve; the gradient then stops at chunk boundaries).
+``tbptt`` (default 48 steps) cuts the day into chunks with an update after
+each: six times more updates per solve, at the price of gradients that stop
+at chunk boundaries (``tbptt: null`` is eq. 11 exactly, one update per batch
+of whole days).  The layer's derivative is diffcp's ``dense`` mode: its
+``lsqr`` default disagreed with finite differences by up to 3x on this problem.
 
 At test time the learned ``theta`` goes into the plain cvxpy problem of
 MPC-C (the fast path), which is the same problem.
@@ -24,7 +27,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -40,8 +43,8 @@ from lbcx.scenario import Scenario
 log = logging.getLogger(__name__)
 
 TRAINER_DEFAULTS: dict[str, Any] = {
-    "epochs": 3, "lr": 0.05, "batch_days": 31, "val_every": 1, "checkpoint_every": 1,
-    "resume_from": None, "tbptt": None, "layer_solver": "Clarabel", "derivative": "dense",
+    "epochs": 3, "lr": 1.0, "batch_days": 8, "val_every": 1, "checkpoint_every": 1,
+    "resume_from": None, "tbptt": 48, "layer_solver": "Clarabel", "derivative": "dense",
 }
 
 
@@ -111,6 +114,9 @@ def horizons(scenario: Scenario, building: phy.Building, K: int, windows: int) -
 class MPCCL(MPCC):
     """MPC-C plus a learned, time-windowed terminal cost."""
 
+    #: The trainer keys this learner reads (checked before any work starts).
+    trainer_defaults: ClassVar[dict[str, Any]] = TRAINER_DEFAULTS
+
     #: K of training (the experiment's lookahead); ``horizon`` overrides it like for MPC-C.
     lookahead: int = 12
     windows: int = 24
@@ -124,14 +130,11 @@ class MPCCL(MPCC):
     history: list[dict[str, float]] = field(default_factory=list, init=False, repr=False)
 
     def __post_init__(self) -> None:
-        unknown = set(self.trainer) - set(TRAINER_DEFAULTS) - {"name"}
-        if unknown:
-            raise ValueError(f"trainer: unknown key(s) {sorted(unknown)}; expected {sorted(TRAINER_DEFAULTS)}")
         if self.form not in ("linear", "quadratic"):
             raise ValueError(f"controller.form={self.form!r}: expected linear or quadratic")
         if self.windows < 1:
             raise ValueError(f"controller.windows={self.windows}: must be >= 1")
-        self.cfg = {**TRAINER_DEFAULTS, **{k: v for k, v in self.trainer.items() if k != "name"}}
+        self.cfg = training.trainer_config(self.trainer, TRAINER_DEFAULTS)
         torch.manual_seed(self.seed)
         self.theta = torch.zeros(self.windows, N_ZONES, dtype=torch.float64, requires_grad=True)
         # q = softplus(q_raw) >= 0 keeps the quadratic form convex; starts near 0.
