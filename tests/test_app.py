@@ -23,14 +23,14 @@ def cfg_of(*overrides: str):
 
 @pytest.mark.parametrize("group,options", [("program", ["tou", "rtp", "pc"]),
                                            ("controller", ["opt", "rbc", "replay", "constant", "mpc", "mpcc"]),
-                                           ("controller", ["dpc", "mpccl"]),
+                                           ("controller", ["dpc", "mpccl", "rlc"]),
                                            ("data", ["greensboro", "miami", "csv"])])
 def test_every_group_composes(group, options):
     for opt in options:
         cfg = cfg_of(f"{group}={opt}", "lookahead=3")
         assert cfg[group].name == opt.replace("_", "-") and cfg.lookahead == 3
         # each controller picks its trainer: learners their own, the others none
-        assert cfg.trainer.name == (opt if opt in ("dpc", "mpccl") else "none")
+        assert cfg.trainer.name == {"dpc": "dpc", "mpccl": "mpccl", "rlc": "ppo"}.get(opt, "none")
 
 
 def test_data_group_picks_the_weather_file():
@@ -65,6 +65,8 @@ def test_data_group_picks_the_weather_file():
         (["+building.gains.shgcc=0.3"], ConfigError, "building.gains.shgcc: unknown key"),
         (["controller=dpc", "+trainer.epochz=3"], ConfigError,
          r"trainer.epochz: unknown key \(did you mean 'epochs'\?\)"),
+        (["controller=rlc", "+trainer.iteration=3"], ConfigError,
+         r"trainer.iteration: unknown key \(did you mean 'iterations'\?\)"),
         (["controller=mpccl", "+trainer.tbtt=3"], ConfigError,
          r"trainer.tbtt: unknown key \(did you mean 'tbptt'\?\)"),
     ],

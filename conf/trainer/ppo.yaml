@@ -1,0 +1,24 @@
+# PPO for RLC (RLlib).  Training stops at the first budget reached (null: no limit from that one).
+name: ppo
+iterations: 50
+env_steps: null
+wall_s: null
+lr: 5.0e-5
+# Environment steps per update (14 days of 288 steps) and per SGD minibatch.
+train_batch_size: 4032
+minibatch_size: 576
+num_epochs: 10
+gamma: 0.99
+lambda_: 0.95
+clip_param: 0.2
+entropy_coeff: 0.0
+# Sampling: 0 runners samples in the driver; N remote runners with M environments each.
+num_env_runners: 0
+num_envs_per_env_runner: 1
+# null: start Ray locally (num_cpus: null = all); "auto" or "ray://host:10001" attaches to a cluster.
+ray_address: null
+num_cpus: null
+val_every: 5
+checkpoint_every: 5
+# A run id: continue that run from its last checkpoint.
+resume_from: null

@@ -1,0 +1,221 @@
+"""RLC: PPO on the building environment with Ray RLlib (paper sections 3.5, 4.2).
+
+Training runs RLlib's PPO (new API stack, torch) on
+:class:`lbcx.envs.SmallOfficeEnv` over the training days: policy and value
+networks per program (paper: [512, 512] for TOU and RTP, [32, 32] for PC),
+GAE, a budget in iterations, environment steps or wall seconds.  Ray starts
+locally by default; ``trainer.ray_address`` attaches to a running cluster
+(``auto`` or ``ray://host:port``), which is how training scales past one machine
+(``num_env_runners`` remote samplers, ``num_envs_per_env_runner`` each).
+
+The test evaluation runs the deterministic (mean) action of the trained
+policy through the same simulator as every other controller.  Curves,
+checkpoints (RLlib's own checkpoint directory plus the curve so far), best-of,
+resume and evaluation from a run id follow :mod:`lbcx.training`'s conventions.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import tempfile
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from lbcx.building.physics import Building
+from lbcx.features import Features
+from lbcx.scenario import Observation, Scenario
+from lbcx.training import trainer_config
+
+log = logging.getLogger(__name__)
+
+TRAINER_DEFAULTS: dict[str, Any] = {
+    # budget: training stops at the first of these that is reached (null: no limit from it)
+    "iterations": 50, "env_steps": None, "wall_s": None,
+    # PPO
+    "lr": 5e-5, "train_batch_size": 4032, "minibatch_size": 576, "num_epochs": 10, "gamma": 0.99,
+    "lambda_": 0.95, "clip_param": 0.2, "entropy_coeff": 0.0,
+    # scale-out
+    "num_env_runners": 0, "num_envs_per_env_runner": 1, "ray_address": None, "num_cpus": None,
+    # tracking
+    "val_every": 5, "checkpoint_every": 5, "resume_from": None,
+}
+
+ENV_NAME = "lbcx_small_office"
+
+
+def _env_creator(cfg: Mapping[str, Any]) -> Any:
+    from lbcx.envs import SmallOfficeEnv
+
+    return SmallOfficeEnv(**dict(cfg))
+
+
+@dataclass
+class RLC:
+    """A PPO policy; online, one forward pass of its mean action per step."""
+
+    #: The trainer keys this learner reads (checked before any work starts).
+    trainer_defaults: ClassVar[dict[str, Any]] = TRAINER_DEFAULTS
+
+    building: Building
+    program: str
+    lookahead: int
+    hidden: Sequence[int] | None = None
+    hidden_by_program: Mapping[str, Sequence[int]] = field(
+        default_factory=lambda: {"tou": (512, 512), "rtp": (512, 512), "pc": (32, 32)})
+    trainer: Mapping[str, Any] = field(default_factory=dict)
+    #: A run id: evaluate its best checkpoint, no training.
+    checkpoint: str | None = None
+    seed: int = 0
+    progress: bool = True
+    name: str = "rlc"
+    history: list[dict[str, float]] = field(default_factory=list, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.cfg = trainer_config(self.trainer, TRAINER_DEFAULTS)
+        self.features = Features(self.program, self.lookahead)
+        self._module: Any = None
+
+    # --- RLlib plumbing
+    def _ray(self) -> None:
+        import ray
+        from ray.tune.registry import register_env
+
+        if not ray.is_initialized():
+            address = self.cfg["ray_address"]
+            kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+            if address:
+                kw["address"] = address
+            elif self.cfg["num_cpus"]:
+                kw["num_cpus"] = int(self.cfg["num_cpus"])
+            ray.init(**kw)
+        register_env(ENV_NAME, _env_creator)
+
+    def algorithm_config(self, train: Scenario) -> Any:
+        from ray.rllib.algorithms.ppo import PPOConfig
+        from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
+
+        c = self.cfg
+        hidden = list(self.hidden if self.hidden is not None else self.hidden_by_program.get(self.program, (512, 512)))
+        env_cfg = {"scenario": train, "building": self.building, "lookahead": self.lookahead}
+        return (PPOConfig()
+                .environment(env=ENV_NAME, env_config=env_cfg)
+                .env_runners(num_env_runners=int(c["num_env_runners"]),
+                             num_envs_per_env_runner=int(c["num_envs_per_env_runner"]))
+                .training(lr=float(c["lr"]), train_batch_size_per_learner=int(c["train_batch_size"]),
+                          minibatch_size=int(c["minibatch_size"]), num_epochs=int(c["num_epochs"]),
+                          gamma=float(c["gamma"]), lambda_=float(c["lambda_"]), clip_param=float(c["clip_param"]),
+                          entropy_coeff=float(c["entropy_coeff"]), use_gae=True)
+                .rl_module(model_config=DefaultModelConfig(fcnet_hiddens=hidden, head_fcnet_hiddens=[],
+                                                           vf_share_layers=False))
+                .debugging(seed=self.seed))
+
+    def _restore(self, run_id: str, which: str) -> Any:
+        """An Algorithm from a run's ``checkpoints/<which>`` artifact; its curve into ``history``."""
+        import mlflow
+        from ray.rllib.algorithms.algorithm import Algorithm
+
+        try:
+            path = mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path=f"checkpoints/{which}")
+        except Exception as err:  # mlflow raises several types for a missing run or artifact
+            raise ValueError(f"checkpoint {which} of run {run_id!r} not found in the MLflow store ({err})") from err
+        self._ray()
+        algo = Algorithm.from_checkpoint(str(Path(path) / "algorithm"))
+        self.history = json.loads((Path(path) / "history.json").read_text())
+        return algo
+
+    def _save(self, algo: Any, tracker: Any, which: str) -> None:
+        with tempfile.TemporaryDirectory() as tmp:
+            algo.save_to_path(str(Path(tmp) / "algorithm"))
+            (Path(tmp) / "history.json").write_text(json.dumps(self.history))
+            tracker.log_artifacts(tmp, artifact_path=f"checkpoints/{which}")
+
+    # --- training
+    def fit(self, train: Scenario, tracker: Any = None, val: Scenario | None = None) -> None:
+        """PPO until the budget is spent; curves per iteration; the best policy is kept for the test."""
+        if self.checkpoint:
+            algo = self._restore(self.checkpoint, "best")
+            self._module = algo.get_module()
+            algo.stop()
+            return
+        c = self.cfg
+        if c["resume_from"]:
+            algo = self._restore(c["resume_from"], "last")
+            if tracker is not None:
+                for row in self.history:
+                    tracker.log_metrics(_metrics(row), step=int(row["episodes"]))
+        else:
+            self._ray()
+            algo = self.algorithm_config(train).build_algo()
+        best, best_state = min((r["val/cost_mean"] for r in self.history if "val/cost_mean" in r),
+                               default=float("inf")), None
+        wall0 = time.perf_counter() - (self.history[-1]["wall_s"] if self.history else 0.0)
+        bar = tqdm(desc="RLC iterations", total=c["iterations"], disable=not self.progress, leave=False,
+                   initial=len(self.history))
+        while not self._spent(wall0):
+            res = algo.train()
+            er = res.get("env_runners", {})
+            it = len(self.history)
+            row = {"iteration": it, "episodes": float(er.get("num_episodes_lifetime", 0)),
+                   "env_steps": float(res.get("num_env_steps_sampled_lifetime", 0)),
+                   "wall_s": time.perf_counter() - wall0,
+                   "train/cost_mean": -float(er.get("episode_return_mean", np.nan))}
+            last = self._spent(wall0, extra=row)
+            self._module = algo.get_module()
+            if val is not None and (it % int(c["val_every"]) == 0 or last):
+                row["val/cost_mean"] = self.evaluate(val)
+            self.history.append(row)
+            bar.update(1)
+            bar.set_postfix(cost=f"{row['train/cost_mean']:.1f}", val=f"{row.get('val/cost_mean', float('nan')):.1f}")
+            score = row.get("val/cost_mean", row["train/cost_mean"] if val is None else None)
+            improved = score is not None and score < best
+            if improved:
+                best, best_state = score, self._module.get_state()
+            if tracker is not None:
+                tracker.log_metrics(_metrics(row), step=int(row["episodes"]))
+                if improved:
+                    self._save(algo, tracker, "best")
+                if it % int(c["checkpoint_every"]) == 0 or last:
+                    self._save(algo, tracker, "last")
+        if best_state is not None:
+            self._module.set_state(best_state)
+        algo.stop()
+
+    def _spent(self, wall0: float, extra: dict[str, float] | None = None) -> bool:
+        """Whether the budget is used up (counting the row about to be appended)."""
+        c = self.cfg
+        rows = self.history + ([extra] if extra else [])
+        done_it = c["iterations"] is not None and len(rows) >= int(c["iterations"])
+        done_steps = c["env_steps"] is not None and bool(rows) and rows[-1]["env_steps"] >= float(c["env_steps"])
+        done_wall = c["wall_s"] is not None and time.perf_counter() - wall0 >= float(c["wall_s"])
+        return bool(done_it or done_steps or done_wall)
+
+    def evaluate(self, scenario: Scenario) -> float:
+        from lbcx.simulate import simulate
+
+        return float(simulate(self, scenario, self.building, self.lookahead).daily_cost.mean())
+
+    # --- the controller interface
+    def reset(self, scenario: Scenario) -> None:
+        if self._module is None:
+            raise RuntimeError("RLC has no policy: train it (fit) or give controller.checkpoint=<run id>")
+
+    @torch.no_grad()
+    def act(self, obs: Observation) -> np.ndarray:
+        feats = torch.as_tensor(self.features(obs), dtype=torch.float32)
+        dist = self._module.forward_inference({"obs": feats})["action_dist_inputs"]
+        mean = np.clip(dist[:, : dist.shape[1] // 2].numpy().astype(float), -1.0, 1.0)  # Gaussian: means first
+        lb, ub = self.building.lb, self.building.ub
+        return lb + 0.5 * (mean + 1.0) * (ub - lb)
+
+
+def _metrics(row: Mapping[str, float]) -> dict[str, float]:
+    out = {k: float(v) for k, v in row.items() if "/" in k and np.isfinite(v)}
+    return out | {"train/wall_s": float(row["wall_s"]), "train/env_steps": float(row["env_steps"])}

@@ -1,0 +1,37 @@
+"""RLC: a tiny PPO run through the app trains, tracks, checkpoints, resumes and evaluates (slow: Ray)."""
+
+from __future__ import annotations
+
+import mlflow
+import pytest
+
+from lbcx.app import compose_config
+from lbcx.tracking import run
+
+TINY = ["controller=rlc", "lookahead=3", "days.train.limit=2", "days.test.limit=1", "days.start_step=120",
+        "days.n_steps=24", "controller.hidden=[16]", "trainer.train_batch_size=96", "trainer.minibatch_size=48",
+        "trainer.num_epochs=2", "trainer.val_every=1", "trainer.checkpoint_every=1", "trainer.num_env_runners=1",
+        "trainer.num_cpus=2", "baseline=false", "progress=false"]
+
+
+@pytest.mark.slow
+def test_tiny_ppo_run_tracks_resumes_and_evaluates(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    client = mlflow.MlflowClient(uri)
+    first = run(compose_config([*TINY, "trainer.iterations=2", f"mlflow.tracking_uri={uri}"])).iloc[0]
+    rid = first["run_id"]
+    assert client.get_run(rid).info.status == "FINISHED"
+    curve = client.get_metric_history(rid, "train/cost_mean")
+    assert len(curve) == 2 and [m.step for m in curve] == [4, 8]  # 96 steps = 4 episodes of 24 steps
+    assert [m.value for m in client.get_metric_history(rid, "train/env_steps")] == [96, 192]
+    assert len(client.get_metric_history(rid, "val/cost_mean")) == 2
+    paths = {a.path for a in client.list_artifacts(rid, "checkpoints")}
+    assert {"checkpoints/best", "checkpoints/last"} <= paths
+    # Resume continues the iteration count and the curve.
+    second = run(compose_config([*TINY, "trainer.iterations=3", f"trainer.resume_from={rid}",
+                                 f"mlflow.tracking_uri={uri}"])).iloc[0]
+    assert [m.step for m in client.get_metric_history(second["run_id"], "train/cost_mean")] == [4, 8, 12]
+    # Evaluation alone from the best checkpoint reproduces the first run's test cost.
+    again = run(compose_config([*TINY, f"controller.checkpoint={rid}", f"mlflow.tracking_uri={uri}"])).iloc[0]
+    assert again["cost_mean"] == pytest.approx(first["cost_mean"], rel=1e-6)
