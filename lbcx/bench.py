@@ -21,6 +21,8 @@ per day; MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   online time per day.
 * ``mpccl``: MPC-CL layer time per call (forward, backward) for K <= 12, the
   projected epoch time, a short training run and its test error beside MPC-C's.
+* ``rlc``: environment steps per second, then PPO on TOU K=3 with the test error
+  after 15, 30 and 60 minutes of training (target: within 10% of OPT by 3,600 s).
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ from lbcx.controllers.opt import OPT, build_day_problem
 from lbcx.paper import TRAIN_S, paper_test_s
 from lbcx.simulate import simulate
 
-SECTIONS = ("opt", "sim", "mpc", "dpc", "mpccl")
+SECTIONS = ("opt", "sim", "mpc", "dpc", "mpccl", "rlc")
 
 
 def _experiment(program: str, days: int):
@@ -199,6 +201,40 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 2, batch_days: int = 8) -> 
     return rows
 
 
+def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3) -> list[dict[str, Any]]:
+    """RLC on TOU K=3: environment steps per second, then PPO with the test error at wall-clock milestones."""
+    from lbcx.envs import SmallOfficeEnv
+
+    exp = build(compose_config([f"program={program}", f"lookahead={K}", "progress=false", "controller=rlc",
+                                "trainer.iterations=null", "trainer.num_env_runners=1"]))
+    train, test = exp.scenario("train"), exp.scenario("test")
+    env = SmallOfficeEnv(lookahead=K, scenario=train, building=exp.building)
+    env.reset(seed=0)
+    rng, n, tic = np.random.default_rng(0), 0, time.perf_counter()
+    while n < 2880:
+        _, _, done, _, _ = env.step(rng.uniform(-1, 1, 6).astype(np.float32))
+        n += 1
+        if done:
+            env.reset()
+    env_sps = n / (time.perf_counter() - tic)
+    opt_cost = simulate(OPT(exp.building, progress=False), test, exp.building, workers=2).daily_cost.mean()
+    rlc = exp.controller()
+    rows = []
+    for m in sorted(minutes):
+        rlc.cfg["wall_s"] = 60.0 * m  # cumulative: a second fit() continues to the larger budget
+        rlc.fit(train, None, val=None)
+        cost = simulate(rlc, test, exp.building, K).daily_cost.mean()
+        last = rlc.history[-1]
+        rows.append({"bench": f"RLC {program}", "variant": f"K={K}, {m:g} min", "train_s": round(last["wall_s"], 0),
+                     "env_steps": int(last["env_steps"]),
+                     "ppo_env_steps_per_s": round(last["env_steps"] / last["wall_s"]),
+                     "env_steps_per_s": round(env_sps), "rel_error_vs_opt": round(float(cost / opt_cost - 1), 4),
+                     "target_rel_error": 0.10, "paper_rel_error": 0.101, "paper_train_s": 14400.0})
+        print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
+    rlc.close()
+    return rows
+
+
 def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("sections", nargs="*", help=f"any of {', '.join(SECTIONS)} (default: all)")
@@ -206,6 +242,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--programs", nargs="*", default=["tou", "rtp", "pc"])
     parser.add_argument("--lookaheads", nargs="*", type=int, default=[3, 6, 12, 24, 36, 48])
     parser.add_argument("--dpc-epochs", type=int, default=70)
+    parser.add_argument("--rlc-minutes", nargs="*", type=float, default=[15, 30, 60],
+                        help="RLC wall-clock training milestones (minutes)")
     args = parser.parse_args(argv)
     sections = args.sections or list(SECTIONS)
     if unknown := sorted(set(sections) - set(SECTIONS)):
@@ -221,6 +259,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
         rows += bench_dpc(epochs=args.dpc_epochs)
     if "mpccl" in sections:
         rows += bench_mpccl([k for k in args.lookaheads if k <= 12] or [3])
+    if "rlc" in sections:
+        rows += bench_rlc(args.rlc_minutes)
     table = pd.DataFrame(rows)
     with pd.option_context("display.width", 250, "display.max_columns", 30):
         print(table.to_string(index=False))

@@ -159,7 +159,11 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str,
         if hasattr(controller, "fit"):
             controller.fit(exp.scenario("train"), mlflow, val=exp.scenario("test"))
         train_s = time.perf_counter() - tic
-        rollout, daily = evaluate(exp, controller, exp.scenario("test"))
+        try:
+            rollout, daily = evaluate(exp, controller, exp.scenario("test"))
+        finally:
+            if hasattr(controller, "close"):  # release training resources (e.g. RLlib's actors)
+                controller.close()
         cost_mean = float(daily["cost"].mean())
         ref = cost_mean if name == "opt" else baseline
         rel = (cost_mean - ref) / ref if ref else float("nan")

@@ -32,7 +32,7 @@ from tqdm.auto import tqdm
 from lbcx.building.physics import Building
 from lbcx.features import Features
 from lbcx.scenario import Observation, Scenario
-from lbcx.training import trainer_config
+from lbcx.training import score, trainer_config
 
 log = logging.getLogger(__name__)
 
@@ -82,6 +82,7 @@ class RLC:
         self.cfg = trainer_config(self.trainer, TRAINER_DEFAULTS)
         self.features = Features(self.program, self.lookahead)
         self._module: Any = None
+        self._algo: Any = None
 
     # --- RLlib plumbing
     def _ray(self) -> None:
@@ -146,16 +147,17 @@ class RLC:
             algo.stop()
             return
         c = self.cfg
-        if c["resume_from"]:
+        algo = self._algo  # a second fit() continues training (up to a larger budget)
+        if algo is None and c["resume_from"]:
             algo = self._restore(c["resume_from"], "last")
             if tracker is not None:
                 for row in self.history:
                     tracker.log_metrics(_metrics(row), step=int(row["episodes"]))
-        else:
+        elif algo is None:
             self._ray()
             algo = self.algorithm_config(train).build_algo()
-        best, best_state = min((r["val/cost_mean"] for r in self.history if "val/cost_mean" in r),
-                               default=float("inf")), None
+        self._algo = algo
+        best, best_state = score(self.history, val is not None), getattr(self, "_best_state", None)
         wall0 = time.perf_counter() - (self.history[-1]["wall_s"] if self.history else 0.0)
         bar = tqdm(desc="RLC iterations", total=c["iterations"], disable=not self.progress, leave=False,
                    initial=len(self.history))
@@ -174,19 +176,25 @@ class RLC:
             self.history.append(row)
             bar.update(1)
             bar.set_postfix(cost=f"{row['train/cost_mean']:.1f}", val=f"{row.get('val/cost_mean', float('nan')):.1f}")
-            score = row.get("val/cost_mean", row["train/cost_mean"] if val is None else None)
-            improved = score is not None and score < best
+            now = score([row], val is not None)
+            improved = now < best
             if improved:
-                best, best_state = score, self._module.get_state()
+                best, best_state = now, self._module.get_state()
             if tracker is not None:
                 tracker.log_metrics(_metrics(row), step=int(row["episodes"]))
                 if improved:
                     self._save(algo, tracker, "best")
                 if it % int(c["checkpoint_every"]) == 0 or last:
                     self._save(algo, tracker, "last")
+        self._best_state = best_state
         if best_state is not None:
             self._module.set_state(best_state)
-        algo.stop()
+
+    def close(self) -> None:
+        """Stop the RLlib algorithm (its env-runner actors); the trained policy stays usable."""
+        if self._algo is not None:
+            self._algo.stop()
+            self._algo = None
 
     def _spent(self, wall0: float, extra: dict[str, float] | None = None) -> bool:
         """Whether the budget is used up (counting the row about to be appended)."""
