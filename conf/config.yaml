@@ -7,6 +7,8 @@ defaults:
   - data: greensboro
   - program: tou
   - controller: rbc
+  # Multirun (-m) jobs run in parallel processes; hydra.launcher.n_jobs sets how many.
+  - override hydra/launcher: joblib
   - _self_
 
 # Forecast lookahead K in 5-minute steps (1..288).
@@ -31,6 +33,12 @@ mlflow:
   experiment: lbcx-${program.name}
 
 hydra:
+  launcher:
+    n_jobs: 2
+  callbacks:
+    # Creates the MLflow store once before parallel jobs write to it.
+    store:
+      _target_: lbcx.tracking.StoreInit
   run:
     dir: runs/hydra/${now:%Y-%m-%d}/${now:%H-%M-%S}-${hydra.job.override_dirname}
   sweep:

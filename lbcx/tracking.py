@@ -13,6 +13,7 @@ import contextlib
 import hashlib
 import json
 import logging
+import sqlite3
 import subprocess
 import tempfile
 import time
@@ -22,6 +23,7 @@ from typing import Any
 import mlflow
 import numpy as np
 import pandas as pd
+from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
 from lbcx.app import CONF_DIR, Experiment, build, evaluate
@@ -59,6 +61,29 @@ def baseline_key(cfg: DictConfig, exp: Experiment) -> str:
         "window": [cfg.days.start_step, cfg.days.n_steps],
     }
     return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def init_store(uri: str) -> None:
+    """Create the store (and run MLflow's schema migrations) once, before parallel jobs use it.
+
+    Parallel jobs that each open a brand-new sqlite store race on the migrations
+    (``duplicate column name: step``).  WAL journaling lets readers and one
+    writer proceed together; it is a property of the file, so it is set once here.
+    """
+    if uri.startswith("sqlite:///"):
+        path = Path(uri.removeprefix("sqlite:///")).expanduser().resolve()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with contextlib.closing(sqlite3.connect(path)) as con:
+            con.execute("PRAGMA journal_mode=WAL")
+    mlflow.set_tracking_uri(uri)
+    mlflow.MlflowClient().search_experiments(max_results=1)
+
+
+class StoreInit(Callback):
+    """Hydra callback: initialise the MLflow store before a multirun launches its jobs."""
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        init_store(str(config.mlflow.tracking_uri))
 
 
 def setup(cfg: DictConfig) -> None:

@@ -127,8 +127,9 @@ def test_failed_run_is_marked_failed(store, tmp_path):
 @pytest.mark.slow
 def test_multirun_grid(store, tmp_path):
     """`run.py -m controller=opt,rbc program=tou,rtp,pc`: six runs, each RBC scored against its program's OPT."""
+    # One job at a time: each program's OPT finishes before its RBC looks for the baseline.
     cmd = [sys.executable, str(ROOT / "run.py"), "-m", "controller=opt,rbc", "program=tou,rtp,pc", *SHORT,
-           f"mlflow.tracking_uri={store}", f"hydra.sweep.dir={tmp_path}/sweep"]
+           f"mlflow.tracking_uri={store}", f"hydra.sweep.dir={tmp_path}/sweep", "hydra.launcher.n_jobs=1"]
     out = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
     for program in ("tou", "rtp", "pc"):
@@ -138,6 +139,22 @@ def test_multirun_grid(store, tmp_path):
         rbc = runs[runs["tags.controller"] == "rbc"].iloc[0]
         rel = rbc["metrics.test/cost_mean"] / opt["metrics.test/cost_mean"] - 1
         assert rbc["metrics.test/rel_error_vs_opt"] == pytest.approx(rel) and rel > 0
+
+
+@pytest.mark.slow
+def test_parallel_multirun_loses_nothing(store, tmp_path):
+    """Three jobs at a time write into one brand-new sqlite store: every run FINISHED, with its metrics."""
+    cmd = [sys.executable, str(ROOT / "run.py"), "-m", "controller=rbc,constant", "program=tou,rtp,pc", *SHORT,
+           f"mlflow.tracking_uri={store}", "baseline=false", f"hydra.sweep.dir={tmp_path}/sweep",
+           "hydra.launcher.n_jobs=3"]
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    mlflow.set_tracking_uri(store)
+    runs = mlflow.search_runs(search_all_experiments=True)
+    assert len(runs) == 6 and set(runs["status"]) == {"FINISHED"}
+    assert runs["metrics.test/cost_mean"].notna().all()
+    assert sorted(zip(runs["tags.controller"], runs["tags.program"], strict=True)) == sorted(
+        (c, p) for c in ("rbc", "constant") for p in ("tou", "rtp", "pc"))
 
 
 def test_rbc_grid_search_through_the_app(store):
