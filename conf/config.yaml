@@ -20,6 +20,9 @@ progress: true
 baseline: true
 # Processes the test days are spread over (independent closed loops; OPT and MPC gain, RBC does not).
 workers: 1
+# A run whose resolved config matches a FINISHED run in the store is skipped unless force=true;
+# a FAILED or killed learner's run is re-run from its last checkpoint.
+force: false
 
 days:
   train: {start: "2020-07-01", end: "2020-07-31", limit: null, dates: null}

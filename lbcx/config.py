@@ -79,6 +79,8 @@ class LbcxConfig:
     baseline: bool = True
     #: Processes the test days are spread over (independent closed loops); 1 = in process.
     workers: int = 1
+    #: Re-run even when the store has a FINISHED run with the same config (tag config_hash).
+    force: bool = False
     days: Days = field(default_factory=Days)
     mlflow: MlflowConf = field(default_factory=MlflowConf)
 

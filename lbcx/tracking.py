@@ -63,6 +63,27 @@ def baseline_key(cfg: DictConfig, exp: Experiment) -> str:
     return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+#: Keys that change how a run is carried out or where it is logged, not what it computes.
+UNHASHED = ("progress", "force", "workers", "mlflow", "hydra")
+
+
+def config_hash(full: dict[str, Any]) -> str:
+    """Hash of the resolved config that determines a run's results (tag ``config_hash``)."""
+    parts = {k: v for k, v in full.items() if k not in UNHASHED}
+    parts["data"] = {k: v for k, v in dict(parts.get("data", {})).items() if k != "dir"}
+    trainer = dict(parts.get("trainer") or {})
+    trainer.pop("resume_from", None)  # a resumed run computes what the interrupted one would have
+    parts["trainer"] = trainer
+    if isinstance(parts.get("controller"), dict):
+        parts["controller"] = {k: v for k, v in parts["controller"].items() if k not in ("progress", "trainer")}
+    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def previous_runs(h: str) -> pd.DataFrame:
+    """Runs of the active experiment with this config hash, newest first."""
+    return mlflow.search_runs(filter_string=f"tags.config_hash = '{h}'", order_by=["attributes.start_time DESC"])
+
+
 def init_store(uri: str) -> None:
     """Create the store (and run MLflow's schema migrations) once, before parallel jobs use it.
 
@@ -173,9 +194,25 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str,
     full = OmegaConf.to_container(cfg, resolve=True)
     full["controller"] = OmegaConf.to_container(controller_cfg, resolve=True)
     run_name = f"{name}-{cfg.program.name}-K{cfg.lookahead}"
+    h = config_hash(full)
+    prev = previous_runs(h)
+    done = prev[prev["status"] == "FINISHED"] if len(prev) else prev
+    if len(done) and not cfg.force:
+        r = done.iloc[0]
+        log.info("%s: already FINISHED in the store with the same config (run %s); skipping (force=true re-runs)",
+                 run_name, r["run_id"])
+        return {"run_id": r["run_id"], "controller": name, "program": cfg.program.name, "lookahead": cfg.lookahead,
+                "rel_error_vs_opt": r.get("metrics.test/rel_error_vs_opt", float("nan")), "skipped": True,
+                **{f"{k}_mean": r.get(f"metrics.test/{k}_mean", r.get(f"metrics.test/{k}", float("nan")))
+                   for k in SUMMARY_KPIS}}
+    resume = _interrupted_with_checkpoint(prev, controller_cfg)
+    if resume is not None:
+        log.info("%s: resuming the interrupted run %s from its last checkpoint", run_name, resume)
+        controller_cfg = OmegaConf.merge(controller_cfg, {"trainer": {"resume_from": resume}})
+        full["controller"]["trainer"]["resume_from"] = resume
     with mlflow.start_run(run_name=run_name) as run:
         mlflow.set_tags({"controller": name, "program": cfg.program.name, "lookahead": cfg.lookahead,
-                         "git_commit": _git_commit(), "baseline_key": key, "seed": cfg.seed})
+                         "git_commit": _git_commit(), "baseline_key": key, "seed": cfg.seed, "config_hash": h})
         params = {k: str(v)[:500] for k, v in _flatten(full).items() if not k.startswith("hydra")}
         mlflow.log_params(params)
         mlflow.log_text(OmegaConf.to_yaml(OmegaConf.create(full)), "config.yaml")
@@ -221,6 +258,19 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str,
         return {"run_id": run.info.run_id, "controller": name, "program": cfg.program.name,
                 "lookahead": cfg.lookahead, "rel_error_vs_opt": rel,
                 **{f"{k}_mean": float(daily[k].mean()) for k in SUMMARY_KPIS}}
+
+
+def _interrupted_with_checkpoint(prev: pd.DataFrame, controller_cfg: DictConfig) -> str | None:
+    """The newest FAILED or killed run of a learner that left a last checkpoint, if any."""
+    trainer = controller_cfg.get("trainer")
+    if not len(prev) or not isinstance(trainer, DictConfig) or "resume_from" not in trainer or trainer.resume_from:
+        return None
+    for _, r in prev.iterrows():
+        if r["status"] in ("FAILED", "KILLED", "RUNNING"):
+            arts = {a.path for a in mlflow.MlflowClient().list_artifacts(r["run_id"], "checkpoints")}
+            if any(p.startswith("checkpoints/last") for p in arts):
+                return str(r["run_id"])
+    return None
 
 
 def run(cfg: DictConfig) -> pd.DataFrame:

@@ -114,6 +114,20 @@ def test_run_logs_everything_and_reuses_the_baseline(store):
     assert len(_runs(store)) == 3
 
 
+def test_finished_config_is_skipped_unless_forced(store):
+    cfg = [*SHORT, f"mlflow.tracking_uri={store}", "controller=constant", "baseline=false"]
+    first = run(cfg_of(*cfg)).iloc[0]
+    again = run(cfg_of(*cfg, "progress=true", "workers=2")).iloc[0]  # how it runs is not what it computes
+    assert again["run_id"] == first["run_id"] and again["skipped"] and len(_runs(store)) == 1
+    assert again["cost_mean"] == pytest.approx(first["cost_mean"])
+    forced = run(cfg_of(*cfg, "force=true")).iloc[0]
+    assert forced["run_id"] != first["run_id"] and len(_runs(store)) == 2
+    other = run(cfg_of(*cfg, "lookahead=6")).iloc[0]
+    assert other["run_id"] not in (first["run_id"], forced["run_id"])
+    tags = _runs(store)["tags.config_hash"]
+    assert tags.nunique() == 2 and tags.str.len().eq(16).all()
+
+
 def test_failed_run_is_marked_failed(store, tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("date,step,m_1,m_2,m_3,m_4,m_5,T_supply\n2020-08-01,0,1,1,1,1,1,12\n")

@@ -108,6 +108,20 @@ def test_training_tracks_checkpoints_and_resumes(tmp_path, monkeypatch):
     assert client.get_run(again["run_id"]).data.metrics["train/time_s"] < 5
 
 
+def test_interrupted_learner_is_resumed_on_rerun(tmp_path, monkeypatch):
+    """Re-running the config of a FAILED (e.g. killed) training run resumes it from its last checkpoint."""
+    monkeypatch.chdir(tmp_path)
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    cfg = [*TRAIN, "trainer.epochs=2", f"mlflow.tracking_uri={uri}"]
+    first = run(compose_config(cfg)).iloc[0]
+    client = mlflow.MlflowClient(uri)
+    client.set_terminated(first["run_id"], "FAILED")  # as if it had crashed after its last checkpoint
+    second = run(compose_config(cfg)).iloc[0]
+    assert second["run_id"] != first["run_id"]
+    assert client.get_run(second["run_id"]).data.params["controller.trainer.resume_from"] == first["run_id"]
+    assert [m.step for m in client.get_metric_history(second["run_id"], "train/cost_mean")] == [2, 4]
+
+
 def test_bad_checkpoint_is_one_clear_error(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     uri = f"sqlite:///{tmp_path}/mlflow.db"
