@@ -23,6 +23,9 @@ workers: 1
 # A run whose resolved config matches a FINISHED run in the store is skipped unless force=true;
 # a FAILED or killed learner's run is re-run from its last checkpoint.
 force: false
+# Set by conf/experiment/*.yaml: {controller: [lookaheads]} and {controller: {key: value}}.
+grid: null
+overrides_by_controller: null
 
 days:
   train: {start: "2020-07-01", end: "2020-07-31", limit: null, dates: null}

@@ -81,6 +81,11 @@ class LbcxConfig:
     workers: int = 1
     #: Re-run even when the store has a FINISHED run with the same config (tag config_hash).
     force: bool = False
+    #: An experiment's grid: the lookaheads each controller runs with; other (controller, lookahead)
+    #: jobs of a sweep are skipped.  None: everything runs.
+    grid: Any = None
+    #: Per-controller config merged on top when that controller runs (e.g. smaller training budgets).
+    overrides_by_controller: Any = None
     days: Days = field(default_factory=Days)
     mlflow: MlflowConf = field(default_factory=MlflowConf)
 

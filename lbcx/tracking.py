@@ -273,8 +273,30 @@ def _interrupted_with_checkpoint(prev: pd.DataFrame, controller_cfg: DictConfig)
     return None
 
 
+def in_grid(cfg: DictConfig) -> bool:
+    """Whether this (controller, lookahead) belongs to the experiment's grid (always, without a grid)."""
+    if not cfg.get("grid"):
+        return True
+    allowed = cfg.grid.get(cfg.controller.name)
+    return allowed is not None and cfg.lookahead in list(allowed)
+
+
+def with_controller_overrides(cfg: DictConfig) -> DictConfig:
+    """``cfg`` with the experiment's overrides for its controller merged in."""
+    extra = (cfg.get("overrides_by_controller") or {}).get(cfg.controller.name)
+    if not extra:
+        return cfg
+    merged = OmegaConf.merge(cfg, OmegaConf.create(OmegaConf.to_container(extra, resolve=False)))
+    assert isinstance(merged, DictConfig)
+    return merged
+
+
 def run(cfg: DictConfig) -> pd.DataFrame:
     """The app: validate, load, compute the OPT baseline if missing, run the controller."""
+    if not in_grid(cfg):
+        log.info("%s with lookahead=%s is not in this experiment's grid: skipped", cfg.controller.name, cfg.lookahead)
+        return pd.DataFrame(columns=["run_id", "controller", "program", "lookahead"])
+    cfg = with_controller_overrides(cfg)
     exp = build(cfg)
     setup(cfg)
     key = baseline_key(cfg, exp)

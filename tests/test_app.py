@@ -185,3 +185,18 @@ def test_rbc_grid_search_through_the_app(store):
     assert chosen["p_flow"] in (0.5, 1.0)
     assert any(sp in chosen["setpoints"] for sp in (["08:00", 21.5], ["10:00", 21.5]))
     assert table["cost_mean"].iloc[0] > 0
+
+
+def test_experiment_grids_compose_and_filter():
+    from lbcx.tracking import in_grid, with_controller_overrides
+
+    paper = cfg_of("+experiment=paper", "controller=mpccl", "lookahead=24")
+    assert not in_grid(paper) and in_grid(cfg_of("+experiment=paper", "controller=mpccl", "lookahead=12"))
+    assert in_grid(cfg_of("+experiment=paper", "controller=opt", "lookahead=3"))
+    assert not in_grid(cfg_of("+experiment=paper", "controller=opt", "lookahead=6"))  # OPT once per program
+    assert in_grid(cfg_of("controller=opt", "lookahead=6"))  # no experiment: no filter
+    cells = sum(len(v) for v in paper.grid.values())
+    assert cells == 1 + 1 + 6 + 6 + 3 + 4 + 4  # per program, as in the paper's Table 2 / Figure 7
+    smoke = with_controller_overrides(cfg_of("+experiment=smoke", "controller=rlc", "lookahead=3"))
+    assert smoke.trainer.iterations == 1 and smoke.controller.hidden == [16] and smoke.days.n_steps == 24
+    build(smoke)  # the merged config still validates (trainer keys included)

@@ -1,0 +1,18 @@
+# @package _global_
+# The paper's whole grid (section 5): python run.py -m +experiment=paper
+# The sweep is the product program x controller x lookahead; `grid` keeps the paper's cells and
+# the others are skipped at once.  OPT and RBC do not depend on K: they run once per program.
+grid:
+  opt: [3]
+  rbc: [3]
+  mpc: [3, 6, 12, 24, 36, 48]
+  mpcc: [3, 6, 12, 24, 36, 48]
+  mpccl: [3, 6, 12]
+  dpc: [3, 6, 12, 24]
+  rlc: [3, 6, 12, 24]
+hydra:
+  sweeper:
+    params:
+      program: tou,rtp,pc
+      controller: opt,rbc,mpc,mpcc,mpccl,dpc,rlc
+      lookahead: 3,6,12,24,36,48

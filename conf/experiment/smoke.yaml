@@ -1,0 +1,25 @@
+# @package _global_
+# Every code path of the paper grid on two short days, in minutes: python run.py -m +experiment=smoke
+days:
+  train: {limit: 2}
+  test: {limit: 2}
+  start_step: 120
+  n_steps: 24
+grid:
+  opt: [3]
+  rbc: [3]
+  mpc: [3, 6]
+  mpcc: [3, 6]
+  mpccl: [3]
+  dpc: [3]
+  rlc: [3]
+overrides_by_controller:
+  dpc: {trainer: {epochs: 2}, controller: {hidden: [16]}}
+  mpccl: {trainer: {epochs: 1}}
+  rlc: {trainer: {iterations: 1, train_batch_size: 96, minibatch_size: 48, num_epochs: 1}, controller: {hidden: [16]}}
+hydra:
+  sweeper:
+    params:
+      program: tou,rtp,pc
+      controller: opt,rbc,mpc,mpcc,mpccl,dpc,rlc
+      lookahead: 3,6
