@@ -3,7 +3,7 @@ PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: install test test-quick lint bench rbc-search clean
+.PHONY: install test test-quick lint bench rbc-search tables figures report clean
 
 install: $(BIN)/python
 	$(BIN)/pip install --quiet --upgrade pip
@@ -30,6 +30,17 @@ bench:
 # Grid-search the RBC schedules on the training days (paste the YAML into conf/controller/rbc.yaml).
 rbc-search:
 	$(BIN)/python -m lbcx.tune_rbc
+
+# The paper's tables and figures from the MLflow store (STORE=..., default the embedded one) into runs/reports/.
+STORE ?= sqlite:///runs/mlflow.db
+tables:
+	$(BIN)/python -m lbcx.reports tables --store $(STORE)
+
+figures:
+	$(BIN)/python -m lbcx.reports figures --store $(STORE)
+
+report:
+	$(BIN)/python -m lbcx.reports report --store $(STORE)
 
 clean:
 	rm -rf .pytest_cache .ruff_cache

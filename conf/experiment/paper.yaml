@@ -12,7 +12,9 @@ grid:
   rlc: [3, 6, 12, 24]
 hydra:
   sweeper:
+    # Controller outermost: every program's OPT comes first, so the other jobs find their baseline
+    # instead of computing it again in parallel.
     params:
-      program: tou,rtp,pc
       controller: opt,rbc,mpc,mpcc,mpccl,dpc,rlc
+      program: tou,rtp,pc
       lookahead: 3,6,12,24,36,48

@@ -19,7 +19,9 @@ overrides_by_controller:
   rlc: {trainer: {iterations: 1, train_batch_size: 96, minibatch_size: 48, num_epochs: 1}, controller: {hidden: [16]}}
 hydra:
   sweeper:
+    # Controller outermost: every program's OPT comes first, so the other jobs find their baseline
+    # instead of computing it again in parallel.
     params:
-      program: tou,rtp,pc
       controller: opt,rbc,mpc,mpcc,mpccl,dpc,rlc
+      program: tou,rtp,pc
       lookahead: 3,6

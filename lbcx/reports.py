@@ -1,0 +1,289 @@
+"""The paper's tables and figures, rebuilt from the MLflow store alone.
+
+    python -m lbcx.reports [tables] [figures] [--store sqlite:///runs/mlflow.db] [--out runs/reports]
+
+Reads only finished runs (``mlflow.search_runs`` plus their artifacts), keeps
+the newest run per (program, controller, lookahead), and writes to ``--out``:
+
+* ``table2_time.{md,csv}``: training and per-day test time per controller and
+  lookahead, per program, beside the paper's Table 2;
+* ``rel_error.{md,csv}`` and ``fig7_rel_error_vs_lookahead.png``: relative
+  error vs OPT against the lookahead, one panel per program (Figure 7);
+* ``best_of_kind.{md,csv}`` and ``fig8_best_of_kind.png`` (Figure 8);
+* ``fig13_cost_vs_online_time.png``: mean cost against online time per day, TOU;
+* ``fig5_6_learning_curves.png``: DPC, RLC and MPC-CL training cost against
+  episodes and against wall time, log axes, mean and band over lookaheads;
+* ``fig9_11_hottest_<program>.png``: the hottest test day, OPT beside the best
+  controller (Figures 9-11);
+* ``fig12_pc_daily_cost.png``: PC daily cost of each controller with the daily
+  mean outdoor temperature (Figure 12);
+* ``index.md``: every table and figure with a line of context, and the list of
+  expected runs that are missing (named, never dropped silently).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from pathlib import Path
+
+import mlflow
+import numpy as np
+import pandas as pd
+
+from lbcx.paper import TEST_S, TRAIN_S
+
+log = logging.getLogger(__name__)
+
+PROGRAMS = ("tou", "rtp", "pc")
+LEARNERS = ("dpc", "rlc", "mpccl")
+#: The paper's grid (conf/experiment/paper.yaml): controller -> lookaheads.
+PAPER_GRID = {"opt": [3], "rbc": [3], "mpc": [3, 6, 12, 24, 36, 48], "mpcc": [3, 6, 12, 24, 36, 48],
+              "mpccl": [3, 6, 12], "dpc": [3, 6, 12, 24], "rlc": [3, 6, 12, 24]}
+K_FREE = ("opt", "rbc", "replay", "constant")
+
+
+def load_runs(store: str) -> pd.DataFrame:
+    """Newest FINISHED run per (program, controller, lookahead) in every ``lbcx-*`` experiment."""
+    mlflow.set_tracking_uri(store)
+    exps = [e.experiment_id for e in mlflow.search_experiments() if e.name.startswith("lbcx-")]
+    if not exps:
+        return pd.DataFrame()
+    runs = mlflow.search_runs(experiment_ids=exps, filter_string="attributes.status = 'FINISHED'",
+                              order_by=["attributes.start_time DESC"])
+    if runs.empty:
+        return runs
+    runs = runs.rename(columns={"tags.controller": "controller", "tags.program": "program"})
+    runs["lookahead"] = runs["tags.lookahead"].astype(int)
+    return runs.drop_duplicates(["program", "controller", "lookahead"]).reset_index(drop=True)
+
+
+def _metric(runs: pd.DataFrame, name: str) -> pd.Series:
+    col = f"metrics.{name}"
+    return runs[col] if col in runs else pd.Series(np.nan, index=runs.index)
+
+
+def table_time(runs: pd.DataFrame) -> pd.DataFrame:
+    """Table 2: train and test time per controller and lookahead, ours beside the paper's."""
+    rows = []
+    for (ctrl, k), grp in runs.groupby(["controller", "lookahead"]):
+        key = (ctrl, None if ctrl in K_FREE or ctrl in ("dpc", "rlc") else int(k))
+        row: dict[str, object] = {"controller": ctrl, "lookahead": int(k)}
+        for prog in PROGRAMS:
+            r = grp[grp["program"] == prog]
+            train = _metric(r, "train/time_s")
+            test = _metric(r, "test/time_per_day_s")
+            row[f"{prog}_train_s"] = float(train.iloc[0]) if len(r) else np.nan
+            row[f"{prog}_test_s"] = float(test.iloc[0]) if len(r) else np.nan
+            row[f"{prog}_paper_train_s"] = TRAIN_S.get(key, {}).get(prog, np.nan)
+            row[f"{prog}_paper_test_s"] = TEST_S.get(key, {}).get(prog, np.nan)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def table_rel_error(runs: pd.DataFrame) -> pd.DataFrame:
+    """Relative error vs OPT per program, controller and lookahead (Figure 7's numbers)."""
+    out = runs[["program", "controller", "lookahead"]].copy()
+    out["rel_error_vs_opt"] = _metric(runs, "test/rel_error_vs_opt").to_numpy()
+    out["cost_mean"] = _metric(runs, "test/cost_mean").to_numpy()
+    out["time_per_day_s"] = _metric(runs, "test/time_per_day_s").to_numpy()
+    out["run_id"] = runs["run_id"].to_numpy()
+    return out.sort_values(["program", "controller", "lookahead"]).reset_index(drop=True)
+
+
+def table_best(rel: pd.DataFrame) -> pd.DataFrame:
+    """Best of each kind per program (Figure 8): the lookahead with the lowest relative error."""
+    rel = rel[rel["controller"] != "opt"].dropna(subset=["rel_error_vs_opt"])
+    idx = rel.groupby(["program", "controller"])["rel_error_vs_opt"].idxmin()
+    return rel.loc[idx].sort_values(["program", "rel_error_vs_opt"]).reset_index(drop=True)
+
+
+def missing_runs(runs: pd.DataFrame, grid: dict[str, list[int]] = PAPER_GRID) -> list[str]:
+    have = set(zip(runs.get("program", []), runs.get("controller", []), runs.get("lookahead", []), strict=True))
+    return [f"{p}/{c}/K={k}" for p in PROGRAMS for c, ks in grid.items() for k in ks if (p, c, k) not in have]
+
+
+def _write(df: pd.DataFrame, out: Path, stem: str) -> list[str]:
+    df.to_csv(out / f"{stem}.csv", index=False)
+    (out / f"{stem}.md").write_text(df.to_markdown(index=False, floatfmt=".4g") + "\n")
+    return [f"{stem}.md", f"{stem}.csv"]
+
+
+def tables(runs: pd.DataFrame, out: Path) -> dict[str, pd.DataFrame]:
+    out.mkdir(parents=True, exist_ok=True)
+    rel = table_rel_error(runs)
+    result = {"table2_time": table_time(runs), "rel_error": rel, "best_of_kind": table_best(rel)}
+    for stem, df in result.items():
+        _write(df, out, stem)
+    return result
+
+
+def figures(runs: pd.DataFrame, out: Path) -> list[str]:
+    """Every figure the runs allow; returns the file names written."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import seaborn as sns
+
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[str] = []
+    rel = table_rel_error(runs)
+
+    def save(fig: plt.Figure, name: str) -> None:
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        written.append(name)
+
+    # Figure 7: relative error vs lookahead, a panel per program.
+    fig, axes = plt.subplots(1, len(PROGRAMS), figsize=(14, 4), sharey=False)
+    for ax, prog in zip(axes, PROGRAMS, strict=True):
+        d = rel[(rel["program"] == prog) & ~rel["controller"].isin(K_FREE)]
+        if len(d):
+            sns.lineplot(data=d, x="lookahead", y="rel_error_vs_opt", hue="controller", marker="o", ax=ax)
+        rbc = rel[(rel["program"] == prog) & (rel["controller"] == "rbc")]
+        if len(rbc):
+            ax.axhline(float(rbc["rel_error_vs_opt"].iloc[0]), ls="--", color="grey", label="rbc")
+        ax.set(title=prog.upper(), xlabel="lookahead K (5-min steps)", ylabel="relative error vs OPT")
+    save(fig, "fig7_rel_error_vs_lookahead.png")
+
+    # Figure 8: best of each kind.
+    best = table_best(rel)
+    if len(best):
+        fig, ax = plt.subplots(figsize=(9, 4))
+        sns.barplot(data=best, x="program", y="rel_error_vs_opt", hue="controller", ax=ax)
+        ax.set(ylabel="relative error vs OPT (best lookahead)")
+        save(fig, "fig8_best_of_kind.png")
+
+    # Figure 13: mean cost vs online time per day (TOU).
+    tou = rel[rel["program"] == "tou"].dropna(subset=["time_per_day_s"])
+    if len(tou):
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        sns.scatterplot(data=tou, x="time_per_day_s", y="cost_mean", hue="controller", style="controller", s=70, ax=ax)
+        ax.set(xscale="log", xlabel="online time per day (s)", ylabel="mean daily cost", title="TOU")
+        save(fig, "fig13_cost_vs_online_time.png")
+
+    # Figures 5-6: learning curves of the learners vs episodes and vs wall time.
+    client = mlflow.MlflowClient()
+    curves = []
+    for _, r in runs[runs["controller"].isin(LEARNERS)].iterrows():
+        cost = client.get_metric_history(r["run_id"], "train/cost_mean")
+        wall = {m.step: m.value for m in client.get_metric_history(r["run_id"], "train/wall_s")}
+        curves += [{"controller": r["controller"], "program": r["program"], "lookahead": r["lookahead"],
+                    "episodes": m.step, "wall_s": wall.get(m.step, np.nan), "cost": m.value} for m in cost]
+    if curves:
+        c = pd.DataFrame(curves)
+        fig, axes = plt.subplots(2, len(PROGRAMS), figsize=(14, 7))
+        for j, prog in enumerate(PROGRAMS):
+            d = c[c["program"] == prog]
+            for i, x in enumerate(("episodes", "wall_s")):
+                ax = axes[i, j]
+                if len(d):
+                    sns.lineplot(data=d, x=x, y="cost", hue="controller", errorbar=("pi", 100), marker="o", ax=ax)
+                    ax.set(xscale="log", yscale="log")
+                ax.set(title=f"{prog.upper()}: training cost vs {x}", xlabel=x, ylabel="mean daily cost")
+        save(fig, "fig5_6_learning_curves.png")
+
+    # Figures 9-11: hottest test day, OPT beside the best controller.
+    from lbcx.tracking import plot_day
+
+    for prog in PROGRAMS:
+        b = best[best["program"] == prog]
+        pair = [("opt", rel[(rel["program"] == prog) & (rel["controller"] == "opt")])]
+        if len(b):
+            pair.append((str(b["controller"].iloc[0]), b.iloc[:1]))
+        for who, row in pair:
+            if not len(row):
+                continue
+            run_id = row["run_id"].iloc[0]
+            try:
+                traj = pd.read_parquet(mlflow.artifacts.download_artifacts(run_id=run_id,
+                                                                           artifact_path="trajectories.parquet"))
+                daily = pd.read_csv(mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path="daily.csv"))
+            except Exception as err:  # a run without artifacts is reported, not fatal
+                log.warning("run %s: no trajectories (%s)", run_id, err)
+                continue
+            hottest = daily.loc[daily["mean_T_oa"].idxmax(), "date"]
+            cost = float(daily.set_index("date").loc[hottest, "cost"])
+            name = f"fig9_11_hottest_{prog}_{who}.png"
+            plot_day(traj, hottest, out / name, f"{prog.upper()} {who} on the hottest test day {hottest} "
+                                                f"(cost {cost:.1f})")
+            written.append(name)
+
+    # Figure 12: PC daily cost per controller with the daily mean outdoor temperature.
+    pc = rel[rel["program"] == "pc"]
+    days = []
+    for _, r in pc.iterrows():
+        try:
+            daily = pd.read_csv(mlflow.artifacts.download_artifacts(run_id=r["run_id"], artifact_path="daily.csv"))
+        except Exception:
+            continue
+        k_free = r["controller"] in K_FREE
+        daily["controller"] = r["controller"] if k_free else f"{r['controller']}-{r['lookahead']}"
+        days.append(daily)
+    if days:
+        d = pd.concat(days)
+        fig, ax = plt.subplots(figsize=(9, 4.5))
+        sns.scatterplot(data=d, x="mean_T_oa", y="cost", hue="controller", ax=ax)
+        ax.set(xlabel="daily mean outdoor temperature (C)", ylabel="daily cost", title="PC, test days")
+        save(fig, "fig12_pc_daily_cost.png")
+    return written
+
+
+CONTEXT = {
+    "table2_time.md": "Training (total) and test (per day) seconds, ours beside the paper's Table 2.",
+    "rel_error.md": "Relative error of the mean test cost vs OPT, per program, controller and lookahead.",
+    "best_of_kind.md": "Each controller at its best lookahead, per program (Figure 8's numbers).",
+    "fig7_rel_error_vs_lookahead.png": "Figure 7: relative error vs lookahead, one panel per program; RBC dashed.",
+    "fig8_best_of_kind.png": "Figure 8: the best of each kind per program.",
+    "fig13_cost_vs_online_time.png": "Figure 13: mean daily cost against online time per day, TOU.",
+    "fig5_6_learning_curves.png": "Figures 5-6: training cost vs episodes (top) and wall time (bottom).",
+    "fig12_pc_daily_cost.png": "Figure 12: PC daily cost of each controller against the day's mean outdoor "
+                               "temperature.",
+}
+
+
+def report(store: str, out: Path) -> Path:
+    """Tables, figures and ``index.md``."""
+    runs = load_runs(store)
+    out.mkdir(parents=True, exist_ok=True)
+    lines = ["# lbcx report", "", f"Store: `{store}`; {len(runs)} finished runs (newest per program, controller, "
+             "lookahead).", ""]
+    if runs.empty:
+        lines += ["No finished runs: run `python run.py -m +experiment=paper` (or `smoke`) first."]
+    else:
+        made = tables(runs, out)
+        names = [f"{k}.md" for k in made] + figures(runs, out)
+        for name in names:
+            context = CONTEXT.get(name) or ("Figures 9-11: the hottest test day." if "hottest" in name else "")
+            lines += [f"## {name}", "", context, ""]
+            lines += [(out / name).read_text(), ""] if name.endswith(".md") else [f"![{name}]({name})", ""]
+    missing = missing_runs(runs) if not runs.empty else []
+    lines += ["## Missing runs of the paper grid", ""]
+    lines += [f"- {m}" for m in missing] or ["None."]
+    path = out / "index.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("what", nargs="*", default=["report"], help="tables, figures or report (default)")
+    parser.add_argument("--store", default="sqlite:///runs/mlflow.db")
+    parser.add_argument("--out", default="runs/reports")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    if "report" in args.what:
+        print(report(args.store, out))
+        return
+    runs = load_runs(args.store)
+    if "tables" in args.what:
+        tables(runs, out)
+    if "figures" in args.what:
+        figures(runs, out)
+    print(out)
+
+
+if __name__ == "__main__":
+    main()
