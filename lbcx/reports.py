@@ -37,9 +37,13 @@ log = logging.getLogger(__name__)
 
 PROGRAMS = ("tou", "rtp", "pc")
 LEARNERS = ("dpc", "rlc", "mpccl")
-#: The paper's grid (conf/experiment/paper.yaml): controller -> lookaheads.
-PAPER_GRID = {"opt": [3], "rbc": [3], "mpc": [3, 6, 12, 24, 36, 48], "mpcc": [3, 6, 12, 24, 36, 48],
-              "mpccl": [3, 6, 12], "dpc": [3, 6, 12, 24], "rlc": [3, 6, 12, 24]}
+def paper_grid() -> dict[str, list[int]]:
+    """The paper's grid, controller -> lookaheads, as ``conf/experiment/paper.yaml`` defines it."""
+    from omegaconf import OmegaConf
+
+    from lbcx.app import CONF_DIR
+
+    return {str(k): [int(x) for x in v] for k, v in OmegaConf.load(CONF_DIR / "experiment" / "paper.yaml").grid.items()}
 K_FREE = ("opt", "rbc", "replay", "constant")
 
 
@@ -98,7 +102,8 @@ def table_best(rel: pd.DataFrame) -> pd.DataFrame:
     return rel.loc[idx].sort_values(["program", "rel_error_vs_opt"]).reset_index(drop=True)
 
 
-def missing_runs(runs: pd.DataFrame, grid: dict[str, list[int]] = PAPER_GRID) -> list[str]:
+def missing_runs(runs: pd.DataFrame, grid: dict[str, list[int]] | None = None) -> list[str]:
+    grid = paper_grid() if grid is None else grid
     have = set(zip(runs.get("program", []), runs.get("controller", []), runs.get("lookahead", []), strict=True))
     return [f"{p}/{c}/K={k}" for p in PROGRAMS for c, ks in grid.items() for k in ks if (p, c, k) not in have]
 

@@ -29,7 +29,7 @@ from lbcx import training
 from lbcx.building import physics as phy
 from lbcx.building.backends import get_ops
 from lbcx.building.physics import Building
-from lbcx.features import Features
+from lbcx.features import PAPER_HIDDEN, Features, hidden_sizes
 from lbcx.scenario import Observation, Scenario
 
 log = logging.getLogger(__name__)
@@ -135,8 +135,7 @@ class DPC:
     program: str
     lookahead: int
     hidden: Sequence[int] | None = None
-    hidden_by_program: Mapping[str, Sequence[int]] = field(
-        default_factory=lambda: {"tou": (512, 512), "rtp": (512, 512), "pc": (32, 32)})
+    hidden_by_program: Mapping[str, Sequence[int]] = field(default_factory=lambda: dict(PAPER_HIDDEN))
     trainer: Mapping[str, Any] = field(default_factory=dict)
     #: A run id: load its best checkpoint and skip training.
     checkpoint: str | None = None
@@ -160,7 +159,7 @@ class DPC:
             raise ValueError(f"controller.init={self.init!r}: expected mid or min_power")
         self.features = Features(self.program, self.lookahead)
         torch.manual_seed(self.seed)
-        hidden = self.hidden if self.hidden is not None else self.hidden_by_program.get(self.program, (512, 512))
+        hidden = hidden_sizes(self.hidden, self.hidden_by_program, self.program)
         self.policy = Policy(self.features.size, list(hidden), self.building.lb, self.building.ub,
                              self.building.u_min_power if self.init == "min_power" else None)
         self.policy.to(device=self.device, dtype=self.dtype)

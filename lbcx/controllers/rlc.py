@@ -30,7 +30,7 @@ import torch
 from tqdm.auto import tqdm
 
 from lbcx.building.physics import Building
-from lbcx.features import Features
+from lbcx.features import PAPER_HIDDEN, Features, hidden_sizes
 from lbcx.scenario import Observation, Scenario
 from lbcx.training import score, trainer_config
 
@@ -68,8 +68,7 @@ class RLC:
     program: str
     lookahead: int
     hidden: Sequence[int] | None = None
-    hidden_by_program: Mapping[str, Sequence[int]] = field(
-        default_factory=lambda: {"tou": (512, 512), "rtp": (512, 512), "pc": (32, 32)})
+    hidden_by_program: Mapping[str, Sequence[int]] = field(default_factory=lambda: dict(PAPER_HIDDEN))
     trainer: Mapping[str, Any] = field(default_factory=dict)
     #: A run id: evaluate its best checkpoint, no training.
     checkpoint: str | None = None
@@ -104,7 +103,7 @@ class RLC:
         from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 
         c = self.cfg
-        hidden = list(self.hidden if self.hidden is not None else self.hidden_by_program.get(self.program, (512, 512)))
+        hidden = hidden_sizes(self.hidden, self.hidden_by_program, self.program)
         env_cfg = {"scenario": train, "building": self.building, "lookahead": self.lookahead}
         return (PPOConfig()
                 .environment(env=ENV_NAME, env_config=env_cfg)
