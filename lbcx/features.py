@@ -22,15 +22,6 @@ import numpy as np
 from lbcx.building.physics import N_ZONES
 from lbcx.scenario import Observation, Scenario
 
-#: Hidden layer sizes of the learned policies per program (paper: [512, 512] TOU/RTP, [32, 32] PC).
-PAPER_HIDDEN: dict[str, tuple[int, ...]] = {"tou": (512, 512), "rtp": (512, 512), "pc": (32, 32)}
-
-
-def hidden_sizes(hidden: Any, by_program: Any, program: str) -> list[int]:
-    """``hidden`` if given, else the program's entry of ``by_program`` (default [512, 512])."""
-    return list(hidden if hidden is not None else dict(by_program).get(program, (512, 512)))
-
-
 #: Which program-specific forecast block a program adds.
 PROGRAM_BLOCK = {"tou": None, "rtp": "price", "pc": "limit"}
 

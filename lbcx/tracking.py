@@ -33,6 +33,18 @@ log = logging.getLogger(__name__)
 SUMMARY_KPIS = ("cost", "energy_kwh", "discomfort_kh", "peak_kw", "limit_excess_kwh", "time_per_day_s")
 
 
+def kpi_metric(kpi: str) -> str:
+    """The MLflow metric holding a per-day KPI's mean over the test days."""
+    return "test/time_per_day_s" if kpi == "time_per_day_s" else f"test/{kpi}_mean"
+
+
+def _summary(run_id: str, name: str, cfg: DictConfig, rel: float, means: dict[str, float],
+             **extra: Any) -> dict[str, Any]:
+    """The row of a run in the table ``run`` returns."""
+    return {"run_id": run_id, "controller": name, "program": cfg.program.name, "lookahead": cfg.lookahead,
+            "rel_error_vs_opt": rel, **extra, **{f"{k}_mean": v for k, v in means.items()}}
+
+
 def _flatten(d: Any, prefix: str = "") -> dict[str, Any]:
     out: dict[str, Any] = {}
     if isinstance(d, dict):
@@ -84,6 +96,15 @@ def previous_runs(h: str) -> pd.DataFrame:
     return mlflow.search_runs(filter_string=f"tags.config_hash = '{h}'", order_by=["attributes.start_time DESC"])
 
 
+def _sqlite_file(uri: str) -> Path | None:
+    """The database file of an embedded sqlite store, its folder created; None for other stores."""
+    if not uri.startswith("sqlite:///"):
+        return None
+    path = Path(uri.removeprefix("sqlite:///")).expanduser().resolve()
+    path.parent.mkdir(parents=True, exist_ok=True)  # before first use: sqlite creates only the file
+    return path
+
+
 def init_store(uri: str) -> None:
     """Create the store (and run MLflow's schema migrations) once, before parallel jobs use it.
 
@@ -91,9 +112,7 @@ def init_store(uri: str) -> None:
     (``duplicate column name: step``).  WAL journaling lets readers and one
     writer proceed together; it is a property of the file, so it is set once here.
     """
-    if uri.startswith("sqlite:///"):
-        path = Path(uri.removeprefix("sqlite:///")).expanduser().resolve()
-        path.parent.mkdir(parents=True, exist_ok=True)
+    if (path := _sqlite_file(uri)) is not None:
         with contextlib.closing(sqlite3.connect(path)) as con:
             con.execute("PRAGMA journal_mode=WAL")
     mlflow.set_tracking_uri(uri)
@@ -110,10 +129,8 @@ class StoreInit(Callback):
 def setup(cfg: DictConfig) -> None:
     """Point MLflow at the store; artifacts of an embedded sqlite store live beside it (``runs/artifacts``)."""
     uri, name = cfg.mlflow.tracking_uri, cfg.mlflow.experiment
-    root = None
-    if uri.startswith("sqlite:///"):
-        root = Path(uri.removeprefix("sqlite:///")).expanduser().resolve().parent
-        root.mkdir(parents=True, exist_ok=True)  # before first use: sqlite creates only the file
+    db = _sqlite_file(uri)
+    root = None if db is None else db.parent
     mlflow.set_tracking_uri(uri)
     if root is not None and mlflow.get_experiment_by_name(name) is None:
         with contextlib.suppress(mlflow.exceptions.MlflowException):  # created meanwhile by a parallel job
@@ -201,10 +218,9 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str,
         r = done.iloc[0]
         log.info("%s: already FINISHED in the store with the same config (run %s); skipping (force=true re-runs)",
                  run_name, r["run_id"])
-        return {"run_id": r["run_id"], "controller": name, "program": cfg.program.name, "lookahead": cfg.lookahead,
-                "rel_error_vs_opt": r.get("metrics.test/rel_error_vs_opt", float("nan")), "skipped": True,
-                **{f"{k}_mean": r.get(f"metrics.test/{k}_mean", r.get(f"metrics.test/{k}", float("nan")))
-                   for k in SUMMARY_KPIS}}
+        means = {k: r.get(f"metrics.{kpi_metric(k)}", float("nan")) for k in SUMMARY_KPIS}
+        return _summary(r["run_id"], name, cfg, r.get("metrics.test/rel_error_vs_opt", float("nan")), means,
+                        skipped=True)
     resume = _interrupted_with_checkpoint(prev, controller_cfg)
     if resume is not None:
         log.info("%s: resuming the interrupted run %s from its last checkpoint", run_name, resume)
@@ -226,18 +242,13 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str,
         finally:
             if hasattr(controller, "close"):  # release training resources (e.g. RLlib's actors)
                 controller.close()
-        cost_mean = float(daily["cost"].mean())
-        ref = cost_mean if name == "opt" else baseline
-        rel = (cost_mean - ref) / ref if ref else float("nan")
+        means = {k: float(daily[k].mean()) for k in SUMMARY_KPIS}
+        ref = means["cost"] if name == "opt" else baseline
+        rel = (means["cost"] - ref) / ref if ref else float("nan")
         daily["rel_error_vs_opt"] = rel
         metrics = {
-            "test/cost_mean": cost_mean,
+            **{kpi_metric(k): v for k, v in means.items()},
             "test/rel_error_vs_opt": rel,
-            "test/energy_kwh_mean": float(daily["energy_kwh"].mean()),
-            "test/discomfort_kh_mean": float(daily["discomfort_kh"].mean()),
-            "test/peak_kw_mean": float(daily["peak_kw"].mean()),
-            "test/limit_excess_kwh_mean": float(daily["limit_excess_kwh"].mean()),
-            "test/time_per_day_s": float(daily["time_per_day_s"].mean()),
             "train/time_s": train_s,
             "test/wall_per_day_s": rollout.wall_s / len(daily),
             **solver_metrics(getattr(controller, "stats", None)),
@@ -255,9 +266,7 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str,
             if getattr(controller, "stats", None):
                 pd.DataFrame(controller.stats).to_csv(tmp_path / "solver_stats.csv", index=False)
             mlflow.log_artifacts(tmp, artifact_path=None)
-        return {"run_id": run.info.run_id, "controller": name, "program": cfg.program.name,
-                "lookahead": cfg.lookahead, "rel_error_vs_opt": rel,
-                **{f"{k}_mean": float(daily[k].mean()) for k in SUMMARY_KPIS}}
+        return _summary(run.info.run_id, name, cfg, rel, means)
 
 
 def _interrupted_with_checkpoint(prev: pd.DataFrame, controller_cfg: DictConfig) -> str | None:

@@ -114,12 +114,16 @@ def upload(tracker: Any, state: dict[str, Any], name: str) -> None:
         tracker.log_artifact(str(path), artifact_path="checkpoints")
 
 
-def download(run_id: str, name: str) -> dict[str, Any]:
-    """A checkpoint of an MLflow run, loaded with ``weights_only`` (tensors and plain data only)."""
+def artifact_path(run_id: str, name: str) -> str:
+    """Local copy of ``checkpoints/<name>`` (a file or folder) of an MLflow run; one clear error if missing."""
     import mlflow
 
     try:
-        path = mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path=f"checkpoints/{name}")
+        return mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path=f"checkpoints/{name}")
     except Exception as err:  # mlflow raises several types for a missing run or artifact
         raise ValueError(f"checkpoint {name} of run {run_id!r} not found in the MLflow store ({err})") from err
-    return torch.load(path, map_location="cpu", weights_only=True)
+
+
+def download(run_id: str, name: str) -> dict[str, Any]:
+    """A checkpoint of an MLflow run, loaded with ``weights_only`` (tensors and plain data only)."""
+    return torch.load(artifact_path(run_id, name), map_location="cpu", weights_only=True)

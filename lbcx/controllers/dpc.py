@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -29,7 +29,8 @@ from lbcx import training
 from lbcx.building import physics as phy
 from lbcx.building.backends import get_ops
 from lbcx.building.physics import Building
-from lbcx.features import PAPER_HIDDEN, Features, hidden_sizes
+from lbcx.controllers.policy import PolicyLearner
+from lbcx.features import Features
 from lbcx.scenario import Observation, Scenario
 
 log = logging.getLogger(__name__)
@@ -125,31 +126,19 @@ def rollout(policy: nn.Module, batch: Batch, building: Building, features: Featu
 
 # --- the controller and its training loop ----------------------------------------------------
 @dataclass
-class DPC:
+class DPC(PolicyLearner):
     """A policy trained by back-propagating the realised cost through the exact plant."""
 
-    #: The trainer keys this learner reads (checked before any work starts).
     trainer_defaults: ClassVar[dict[str, Any]] = TRAINER_DEFAULTS
 
-    building: Building
-    program: str
-    lookahead: int
-    hidden: Sequence[int] | None = None
-    hidden_by_program: Mapping[str, Sequence[int]] = field(default_factory=lambda: dict(PAPER_HIDDEN))
-    trainer: Mapping[str, Any] = field(default_factory=dict)
-    #: A run id: load its best checkpoint and skip training.
-    checkpoint: str | None = None
     #: ``mid``: start at the middle of the box; ``min_power``: output bias near minimum power
     #: (starts cheaper, ended 0.6% worse on TOU K=3 after 70 epochs).
     init: str = "mid"
-    seed: int = 0
     device: str = "cpu"
-    progress: bool = True
     name: str = "dpc"
-    history: list[dict[str, float]] = field(default_factory=list, init=False, repr=False)
 
     def __post_init__(self) -> None:
-        self.cfg = training.trainer_config(self.trainer, TRAINER_DEFAULTS)
+        super().__post_init__()
         if self.cfg["lr_schedule"] not in ("cosine", "constant"):
             raise ValueError(f"trainer.lr_schedule={self.cfg['lr_schedule']!r}: expected cosine or constant")
         if self.cfg["dtype"] not in ("float32", "float64"):
@@ -157,10 +146,8 @@ class DPC:
         self.dtype = getattr(torch, self.cfg["dtype"])
         if self.init not in ("mid", "min_power"):
             raise ValueError(f"controller.init={self.init!r}: expected mid or min_power")
-        self.features = Features(self.program, self.lookahead)
         torch.manual_seed(self.seed)
-        hidden = hidden_sizes(self.hidden, self.hidden_by_program, self.program)
-        self.policy = Policy(self.features.size, list(hidden), self.building.lb, self.building.ub,
+        self.policy = Policy(self.features.size, self.hidden_layers, self.building.lb, self.building.ub,
                              self.building.u_min_power if self.init == "min_power" else None)
         self.policy.to(device=self.device, dtype=self.dtype)
         self.optimizer = torch.optim.Adam(self.policy.parameters(), lr=float(self.cfg["lr"]))

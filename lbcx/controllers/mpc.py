@@ -57,10 +57,6 @@ class MPC(RecedingHorizon):
         opts = {**MPC_IPOPT, **(WARM_IPOPT if warm else {}), **self.ipopt}
         return build_day_problem(self.building, K, has_limit, nu, tuple(sorted(opts.items())))
 
-    def reset(self, scenario) -> None:
-        super().reset(scenario)
-        self._nu = float(scenario.nu)
-
     def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
         use_warm = self.warm_start and warm is not None
         plan, info = self._solve(win, warm if use_warm else None)

@@ -122,10 +122,6 @@ class MPCC(RecedingHorizon):
     solver_options: dict[str, Any] = field(default_factory=dict)
     name: str = "mpcc"
 
-    def reset(self, scenario) -> None:
-        super().reset(scenario)
-        self._nu = float(scenario.nu)
-
     def convex_problem(self, win: Window) -> ConvexProblem:
         return build_convex_problem(self.building, win.K, win.limit is not None, self._nu)
 

@@ -37,7 +37,7 @@ from lbcx.building import physics as phy
 from lbcx.building.backends import get_ops
 from lbcx.building.physics import N_ZONES
 from lbcx.controllers.mpcc import MPCC, ConvexProblem, build_convex_problem, solve_convex
-from lbcx.controllers.receding import Plan, Window, padded
+from lbcx.controllers.receding import Plan, Window, padded, window
 from lbcx.scenario import Scenario
 
 log = logging.getLogger(__name__)
@@ -91,8 +91,7 @@ def horizons(scenario: Scenario, building: phy.Building, K: int, windows: int) -
     for t in range(N):
         obs = scenario.observe(building, t, x, u, K)
         p = padded(obs, K)
-        win = Window(x[0], x[0], u[0], p["w"][0], p["price"][0], p["lo"], p["hi"], None, obs.horizon, obs.hour)
-        lbu, ubu = win.action_bounds(building)
+        lbu, ubu = window(obs, 0, K, p).action_bounds(building)  # the same for every day
         rows.append((p, lbu, ubu, terminal_window(obs.hour, K, windows)))
 
     def t64(a: Any) -> torch.Tensor:

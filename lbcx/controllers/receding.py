@@ -118,6 +118,7 @@ class RecedingHorizon:
 
     def reset(self, scenario: Scenario) -> None:
         self.stats = []
+        self._nu = float(scenario.nu)  # the PC penalty weight, part of every horizon's problem
         self._plans = [None] * scenario.n_days
         self._days = [d.strftime("%Y-%m-%d") for d in scenario.days]
 

@@ -20,8 +20,8 @@ import json
 import logging
 import tempfile
 import time
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -29,10 +29,10 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from lbcx.building.physics import Building
-from lbcx.features import PAPER_HIDDEN, Features, hidden_sizes
+from lbcx.controllers.policy import PolicyLearner
+from lbcx.envs.building import unit_to_box
 from lbcx.scenario import Observation, Scenario
-from lbcx.training import score, trainer_config
+from lbcx.training import artifact_path, metrics, score
 
 log = logging.getLogger(__name__)
 
@@ -58,30 +58,18 @@ def _env_creator(cfg: Mapping[str, Any]) -> Any:
 
 
 @dataclass
-class RLC:
+class RLC(PolicyLearner):
     """A PPO policy; online, one forward pass of its mean action per step."""
 
-    #: The trainer keys this learner reads (checked before any work starts).
     trainer_defaults: ClassVar[dict[str, Any]] = TRAINER_DEFAULTS
 
-    building: Building
-    program: str
-    lookahead: int
-    hidden: Sequence[int] | None = None
-    hidden_by_program: Mapping[str, Sequence[int]] = field(default_factory=lambda: dict(PAPER_HIDDEN))
-    trainer: Mapping[str, Any] = field(default_factory=dict)
-    #: A run id: evaluate its best checkpoint, no training.
-    checkpoint: str | None = None
-    seed: int = 0
-    progress: bool = True
     name: str = "rlc"
-    history: list[dict[str, float]] = field(default_factory=list, init=False, repr=False)
 
     def __post_init__(self) -> None:
-        self.cfg = trainer_config(self.trainer, TRAINER_DEFAULTS)
-        self.features = Features(self.program, self.lookahead)
-        self._module: Any = None
-        self._algo: Any = None
+        super().__post_init__()
+        self._module: Any = None  # the policy (RLlib RLModule) used online
+        self._algo: Any = None  # the RLlib algorithm while training can continue
+        self._best_state: Any = None  # the best policy's weights so far
 
     # --- RLlib plumbing
     def _ray(self) -> None:
@@ -103,7 +91,7 @@ class RLC:
         from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 
         c = self.cfg
-        hidden = hidden_sizes(self.hidden, self.hidden_by_program, self.program)
+        hidden = self.hidden_layers
         env_cfg = {"scenario": train, "building": self.building, "lookahead": self.lookahead}
         return (PPOConfig()
                 .environment(env=ENV_NAME, env_config=env_cfg)
@@ -119,13 +107,9 @@ class RLC:
 
     def _restore(self, run_id: str, which: str) -> Any:
         """An Algorithm from a run's ``checkpoints/<which>`` artifact; its curve into ``history``."""
-        import mlflow
         from ray.rllib.algorithms.algorithm import Algorithm
 
-        try:
-            path = mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path=f"checkpoints/{which}")
-        except Exception as err:  # mlflow raises several types for a missing run or artifact
-            raise ValueError(f"checkpoint {which} of run {run_id!r} not found in the MLflow store ({err})") from err
+        path = artifact_path(run_id, which)
         self._ray()
         algo = Algorithm.from_checkpoint(str(Path(path) / "algorithm"))
         self.history = json.loads((Path(path) / "history.json").read_text())
@@ -156,7 +140,7 @@ class RLC:
             self._ray()
             algo = self.algorithm_config(train).build_algo()
         self._algo = algo
-        best, best_state = score(self.history, val is not None), getattr(self, "_best_state", None)
+        best, best_state = score(self.history, val is not None), self._best_state
         wall0 = time.perf_counter() - (self.history[-1]["wall_s"] if self.history else 0.0)
         bar = tqdm(desc="RLC iterations", total=c["iterations"], disable=not self.progress, leave=False,
                    initial=len(self.history))
@@ -218,11 +202,11 @@ class RLC:
     def act(self, obs: Observation) -> np.ndarray:
         feats = torch.as_tensor(self.features(obs), dtype=torch.float32)
         dist = self._module.forward_inference({"obs": feats})["action_dist_inputs"]
-        mean = np.clip(dist[:, : dist.shape[1] // 2].numpy().astype(float), -1.0, 1.0)  # Gaussian: means first
-        lb, ub = self.building.lb, self.building.ub
-        return lb + 0.5 * (mean + 1.0) * (ub - lb)
+        mean = dist[:, : dist.shape[1] // 2].numpy()  # Gaussian: the means come first
+        return unit_to_box(self.building, mean)
 
 
-def _metrics(row: Mapping[str, float]) -> dict[str, float]:
-    out = {k: float(v) for k, v in row.items() if "/" in k and np.isfinite(v)}
-    return out | {"train/wall_s": float(row["wall_s"]), "train/env_steps": float(row["env_steps"])}
+def _metrics(row: dict[str, float]) -> dict[str, float]:
+    """The learning-curve metrics of :func:`lbcx.training.metrics`, plus env steps (none NaN)."""
+    out = {k: float(v) for k, v in metrics(row).items() if np.isfinite(v)}
+    return out | {"train/env_steps": float(row["env_steps"])}

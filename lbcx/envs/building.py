@@ -26,6 +26,12 @@ from lbcx.features import Features
 from lbcx.scenario import Scenario
 
 
+def unit_to_box(building: Building, a: np.ndarray) -> np.ndarray:
+    """Actions in ``[-1, 1]^6`` (clipped first) to the action box ``[lb, ub]``."""
+    a = np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
+    return building.lb + 0.5 * (a + 1.0) * (building.ub - building.lb)
+
+
 class SmallOfficeEnv(gym.Env):
     """The five-zone building under one DR program, a day per episode."""
 
@@ -51,8 +57,7 @@ class SmallOfficeEnv(gym.Env):
 
     def action_to_u(self, action: np.ndarray) -> np.ndarray:
         """``[-1, 1]^6`` to the action box (clipped first)."""
-        a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
-        return self._lb + 0.5 * (a + 1.0) * (self._ub - self._lb)
+        return unit_to_box(self.building, action)
 
     def u_to_action(self, u: np.ndarray) -> np.ndarray:
         """The inverse of :meth:`action_to_u` (for replaying schedules)."""
