@@ -7,8 +7,9 @@ defaults:
   - data: greensboro
   - program: tou
   - controller: rbc
-  # Multirun (-m) jobs run in parallel processes; hydra.launcher.n_jobs sets how many.
-  - override hydra/launcher: joblib
+  # Multirun (-m) jobs run in parallel processes (conf/hydra/launcher/local.yaml: joblib,
+  # hydra.launcher.n_jobs sets how many); hydra/launcher=ray runs them as tasks on a Ray cluster.
+  - override hydra/launcher: local
   - _self_
 
 # Forecast lookahead K in 5-minute steps (1..288).
@@ -39,8 +40,6 @@ mlflow:
   experiment: lbcx-${program.name}
 
 hydra:
-  launcher:
-    n_jobs: 2
   callbacks:
     # Creates the MLflow store once before parallel jobs write to it.
     store:

@@ -6,8 +6,8 @@ Every time is measured on this machine, one process, unless a column says
 workers.  Targets (issue tracker, 2-core machine, single worker): OPT <= 0.5 s
 per day; MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
 
-* ``opt``: OPT per day with the default best of three IPOPT starts, with one
-  start, and the wall time per day with the days spread over two workers;
+* ``opt``: OPT per day with one IPOPT start (the default) and with the best of
+  three, each also with the days spread over two workers (wall time per day);
   IPOPT iterations and the mean cost of each variant.
 * ``sim``: simulator throughput in day-steps per second (31 days x 288 steps).
 * ``mpc``: MPC and MPC-C per-day test time for each lookahead and program,

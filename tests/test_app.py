@@ -171,6 +171,22 @@ def test_parallel_multirun_loses_nothing(store, tmp_path):
         (c, p) for c in ("rbc", "constant") for p in ("tou", "rtp", "pc"))
 
 
+@pytest.mark.slow
+def test_multirun_through_the_ray_launcher(store, tmp_path):
+    """`hydra/launcher=ray`: the same jobs as tasks on a (here local, 2-CPU) Ray, into the same store."""
+    cmd = [sys.executable, str(ROOT / "run.py"), "-m", "hydra/launcher=ray", "controller=opt,rbc", *SHORT,
+           f"mlflow.tracking_uri={store}", "baseline=false", f"hydra.sweep.dir={tmp_path}/sweep",
+           "+hydra.launcher.ray.init.num_cpus=2", "+hydra.launcher.ray.init.include_dashboard=false"]
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "Ray Launcher is launching 2 jobs" in out.stdout + out.stderr
+    runs = _runs(store)
+    assert sorted(runs["tags.controller"]) == ["opt", "rbc"] and set(runs["status"]) == {"FINISHED"}
+    assert runs["metrics.test/cost_mean"].notna().all() and runs["metrics.test/time_per_day_s"].notna().all()
+    assert len(list((tmp_path / "sweep").glob("[01]-*"))) == 2  # each job's Hydra output dir
+    assert not (tmp_path / "runs").exists()  # the jobs ran where the launch did, into the given store
+
+
 def test_rbc_grid_search_through_the_app(store):
     """`trainer=rbc_grid` tunes the RBC schedule on the training days and logs the choice."""
     grid = "trainer.grid={precool_start: ['08:00', '10:00'], precool_sp: [21.5], occupied_sp: [24.0], " \

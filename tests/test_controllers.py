@@ -123,3 +123,63 @@ def test_rbc_rule_and_grid_search(short_tou, building):
         simulate(RBC(building, "tou", {"tou": best}), short_tou, building).daily_cost.mean())
     with pytest.raises(ValueError, match=r"controller\.schedules has no entry for program 'pc'"):
         RBC(building, "pc", {"tou": best})
+
+
+def test_squared_distance_forms_agree(building):
+    """outside_sq is the squared band deviation / power excess; the NLP's aux form has the same minimum."""
+    import casadi as ca
+
+    from lbcx.controllers.opt import projection_ops
+
+    v = np.array([15.0, 20.0, 22.0, 24.5, 27.25])
+    assert np.allclose(phy.outside_sq(v, 20.0, 24.5), [25.0, 0.0, 0.0, 0.0, 2.75**2])
+    assert np.allclose(phy.outside_sq(v, None, 22.0), [0, 0, 0, 2.5**2, 5.25**2])
+    assert np.allclose(phy.outside_sq(v, 20.0, 24.5), phy.band_deviation(v, 20.0, 24.5) ** 2)
+    ops, aux = projection_ops()
+    x = ca.SX.sym("x", 5)
+    term = ca.sum1(phy.outside_sq(x, 20.0, 24.5, ops))
+    (y, _, lo, hi), = aux
+    f = ca.Function("lb", [], [lo, hi])
+    lb, ub = (a.full().ravel() for a in f.call([]))
+    solver = ca.nlpsol("proj", "ipopt", {"x": y, "p": x, "f": term}, {"ipopt.print_level": 0, "print_time": False})
+    sol = solver(x0=np.clip(v, lb, ub) + 0.1, p=v, lbx=lb, ubx=ub)
+    assert float(sol["f"]) == pytest.approx(np.sum(phy.outside_sq(v, 20.0, 24.5)), rel=1e-6)
+
+
+@pytest.mark.parametrize("program", ["tou", "pc"])
+def test_smooth_and_kinked_day_problems_agree(program, inputs, building):
+    """OPT's aux-variable NLP (the default) and the plain max(., 0)^2 NLP reach the same day optimum (to 0.05%)."""
+    from lbcx.controllers.opt import build_day_problem
+    from lbcx.data import select_days
+    from lbcx.programs import PC, TOU
+    from lbcx.scenario import make_scenario
+
+    prog = TOU() if program == "tou" else PC()
+    sc = make_scenario(inputs, prog, select_days("2020-08-03", "2020-08-03"), start_step=132, n_steps=60, T0=24.0)
+    opt = OPT(building, progress=False)
+    u, info = opt.solve_day(sc, 0)
+    assert info["success"] and opt.problem(sc).n_aux == 5 + (program == "pc")
+    kinked = OPT(building, progress=False)
+    kinked.problem = lambda s: build_day_problem(building, s.n_steps, s.limit is not None, float(s.nu), (), False)
+    _, info2 = kinked.solve_day(sc, 0)
+    assert kinked.problem(sc).n_aux == 0 and info2["success"]
+    # Nonconvex: the two may stop at neighbouring local optima (0.012% apart on this PC window);
+    # the smooth form is never the worse one here.
+    assert info["objective"] == pytest.approx(info2["objective"], rel=5e-4)
+    assert info["objective"] <= info2["objective"] * (1 + 1e-7)
+    # Either plan's NLP objective is its true cost on the plant.
+    r = simulate(_Fixed(u), sc, building)
+    assert r.daily_cost[0] == pytest.approx(info["objective"], rel=1e-7)
+
+
+class _Fixed:
+    name = "fixed"
+
+    def __init__(self, u):
+        self.u = u
+
+    def reset(self, sc):
+        pass
+
+    def act(self, obs):
+        return self.u[None, obs.t]

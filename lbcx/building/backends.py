@@ -33,6 +33,10 @@ class Ops:
     relu: Callable[[Any], Any]
     expand: Callable[[Any], Any]  # per-batch values -> broadcastable over features: a[..., None]
     asarray: Callable[[Any, Any], Any] = lambda like, v: np.asarray(v, dtype=float)  # a constant like ``like``
+    #: Squared distance of ``v`` outside ``[lo, hi]`` (``None``: that side unbounded).  ``None`` here
+    #: means the plain ``max(., 0)`` form of :func:`lbcx.building.physics.outside_sq`; an optimiser
+    #: may supply an exact smooth reformulation instead (see :mod:`lbcx.controllers.opt`).
+    sqdist: Callable[[Any, Any, Any], Any] | None = None
 
 
 NUMPY = Ops(

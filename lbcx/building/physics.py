@@ -160,6 +160,21 @@ def band_deviation(T: Any, lo: Any, hi: Any, ops: Ops = NUMPY) -> Any:
     return ops.relu(lo - T) + ops.relu(T - hi)
 
 
+def outside_sq(v: Any, lo: Any, hi: Any, ops: Ops = NUMPY) -> Any:
+    """Squared distance of ``v`` outside ``[lo, hi]``; ``lo``/``hi`` ``None`` leave that side open.
+
+    The comfort term (``T`` outside the band) and the PC penalty (``P`` above the
+    limit) are both of this form.  It is ``min_{lo <= y <= hi} (v - y)^2``, which
+    lets a nonlinear solver replace the kinked ``max(., 0)^2`` by a smooth
+    square and one bounded variable ``y`` (``ops.sqdist``), exactly.
+    """
+    if ops.sqdist is not None:
+        return ops.sqdist(v, lo, hi)
+    if lo is not None and hi is not None:
+        return band_deviation(v, lo, hi, ops) ** 2
+    return ops.relu(lo - v) ** 2 if lo is not None else ops.relu(v - hi) ** 2
+
+
 def cost_terms(
     b: Building,
     x: Any,
@@ -186,11 +201,11 @@ def cost_terms(
     T = temps(b, x, ops)
     if not isinstance(lo, (int, float)):
         lo, hi = ops.expand(lo), ops.expand(hi)  # one band value per batch entry: broadcast over zones
-    comfort = b.comfort_penalty * ops.sum(band_deviation(T, lo, hi, ops) ** 2)
+    comfort = b.comfort_penalty * ops.sum(outside_sq(T, lo, hi, ops))
     terms = {"energy_cost": energy, "comfort_cost": comfort}
     total = energy + comfort
     if limit is not None:
-        pc = nu * ops.relu(p_total - limit) ** 2
+        pc = nu * outside_sq(p_total, None, limit, ops)
         terms["pc_cost"] = pc
         total = total + pc
     terms["cost"] = total

@@ -47,19 +47,30 @@ WARM_IPOPT: dict[str, Any] = {
 
 @dataclass
 class MPC(RecedingHorizon):
-    """Nonconvex MPC with CasADi + IPOPT, warm-started."""
+    """Nonconvex MPC with CasADi + IPOPT, warm-started.
+
+    One solve per day and step.  Stacking all days' horizons of a step into one
+    NLP (to pay IPOPT's fixed cost per call once) was tried and was 2-3x
+    slower: the blocks share one step length and barrier, so every block waits
+    for the slowest (mean iterations 28 instead of 8.6, TOU K=48, measured).
+    """
 
     ipopt: dict[str, Any] = field(default_factory=dict)
     warm_start: bool = True
+    #: Aux-variable form of the comfort and PC terms (see build_day_problem); off: measured slower here.
+    smooth: bool = False
     name: str = "mpc"
 
+    def _opts(self, warm: bool) -> tuple[tuple[str, Any], ...]:
+        return tuple(sorted({**MPC_IPOPT, **(WARM_IPOPT if warm else {}), **self.ipopt}.items()))
+
     def problem(self, K: int, has_limit: bool, nu: float, warm: bool) -> DayProblem:
-        opts = {**MPC_IPOPT, **(WARM_IPOPT if warm else {}), **self.ipopt}
-        return build_day_problem(self.building, K, has_limit, nu, tuple(sorted(opts.items())))
+        return build_day_problem(self.building, K, has_limit, nu, self._opts(warm), smooth=self.smooth)
 
     def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
-        use_warm = self.warm_start and warm is not None
-        plan, info = self._solve(win, warm if use_warm else None)
+        # A fallback plan (after a failed solve) has actions but no multipliers: start cold from its actions.
+        use_warm = self.warm_start and warm is not None and "lam_u" in warm.extra
+        plan, info = self._solve(win, warm if use_warm else None, guess=None if warm is None else warm.u)
         if plan is None and use_warm:
             # The aggressive warm start (tiny barrier) occasionally stalls; a cold solve from the
             # shifted plan's actions is the cheap second try before the caller's fallback.
@@ -67,29 +78,40 @@ class MPC(RecedingHorizon):
             info = {**cold, "retried": True, "iterations": info["iterations"] + cold["iterations"]}
         return plan, info
 
-    def _solve(self, win: Window, warm: Plan | None,
-               guess: np.ndarray | None = None) -> tuple[Plan | None, dict[str, Any]]:
-        """One IPOPT solve: warm (primal and dual from ``warm``) or cold from actions ``guess``."""
+    def _inputs(self, prob: DayProblem, win: Window, warm: Plan | None,
+                guess: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """IPOPT's inputs for one window: warm (primal and dual from ``warm``) or cold from actions ``guess``."""
         b = self.building
-        prob = self.problem(win.K, win.limit is not None, self._nu, warm is not None)
         lbu, ubu = win.action_bounds(b)
-        lbx, ubx = prob.bounds(b)
+        data = (win.price, win.lo, win.hi, win.limit)
+        lbx, ubx = prob.bounds(b, *data)
         lbx[: lbu.size], ubx[: ubu.size] = lbu.ravel(), ubu.ravel()
-        p = prob.params(win.x0, win.w, win.price, win.lo, win.hi, win.limit)
-        kw: dict[str, Any] = {}
+        kw: dict[str, np.ndarray] = {"p": prob.params(win.x0, win.w, *data), "lbx": lbx, "ubx": ubx}
         if warm is not None:
-            kw = {"lam_x0": prob.pack(warm.extra["lam_u"], warm.extra["lam_x"]), "lam_g0": warm.extra["lam_g"].ravel()}
-            z0 = prob.pack(np.clip(warm.u, lbu, ubu), warm.x)
+            ex = warm.extra
+            kw |= {"lam_x0": prob.pack(ex["lam_u"], ex["lam_x"], ex["lam_y"]), "lam_g0": ex["lam_g"].ravel()}
+            u0, x0 = np.clip(warm.u, lbu, ubu), warm.x
         else:
             u0 = np.clip(guess, lbu, ubu) if guess is not None else np.tile(b.u_min_power, (win.K, 1))
-            z0 = prob.pack(u0, rollout_states(b, win.x0, u0, win.w))
-        sol = prob.solver(x0=z0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0, **kw)
+            x0 = rollout_states(b, win.x0, u0, win.w)
+        kw["x0"] = prob.pack(u0, x0, prob.aux_guess(win.x0, u0, x0, win.w, *data))
+        return kw
+
+    def _plan(self, prob: DayProblem, win: Window, z: np.ndarray, lam_x: np.ndarray, lam_g: np.ndarray) -> Plan:
+        u, x, _ = prob.unpack(z)
+        lam_u, lam_xs, lam_y = prob.unpack(lam_x)
+        lbu, ubu = win.action_bounds(self.building)
+        extra = {"lam_u": lam_u, "lam_x": lam_xs, "lam_y": lam_y, "lam_g": lam_g.reshape(win.K, -1)}
+        return Plan(np.clip(u, lbu, ubu), x, extra)
+
+    def _solve(self, win: Window, warm: Plan | None,
+               guess: np.ndarray | None = None) -> tuple[Plan | None, dict[str, Any]]:
+        """One IPOPT solve of one window."""
+        prob = self.problem(win.K, win.limit is not None, self._nu, warm is not None)
+        sol = prob.solver(lbg=0.0, ubg=0.0, **self._inputs(prob, win, warm, guess))
         st = prob.solver.stats()
         info = {"success": bool(st["success"]), "status": st["return_status"], "iterations": int(st["iter_count"]),
                 "objective": float(sol["f"]), "solver_s": float(st.get("t_wall_total", float("nan")))}
         if not st["success"]:
             return None, info
-        u, x = prob.unpack(sol["x"].full())
-        lam_u, lam_x = prob.unpack(sol["lam_x"].full())
-        extra = {"lam_u": lam_u, "lam_x": lam_x, "lam_g": sol["lam_g"].full().reshape(win.K, -1)}
-        return Plan(np.clip(u, lbu, ubu), x, extra), info
+        return self._plan(prob, win, sol["x"].full(), sol["lam_x"].full(), sol["lam_g"].full()), info

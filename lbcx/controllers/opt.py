@@ -14,7 +14,7 @@ the simulator uses -- and reused across days with IPOPT.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any
 
@@ -23,7 +23,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from lbcx.building import physics as phy
-from lbcx.building.backends import get_ops
+from lbcx.building.backends import Ops, get_ops
 from lbcx.building.physics import N_ACTIONS, N_ZONES, Building
 from lbcx.scenario import Observation, Scenario
 
@@ -33,7 +33,9 @@ DEFAULT_IPOPT: dict[str, Any] = {
     "max_iter": 3000,
     "print_level": 0,
     "sb": "yes",
-    "mu_strategy": "adaptive",
+    # Monotone barrier: fewer iterations than "adaptive" on PC days and equal or lower local optima
+    # (8 test days per program, measured).
+    "mu_strategy": "monotone",
     # Keep iterates inside the action box: the chiller's max(T_oa - T_s, 0) kinks at
     # T_s = T_oa, which sits on the bound T_s = 16 C on mild nights.
     "bound_relax_factor": 0.0,
@@ -44,8 +46,8 @@ def initial_guess(building: Building, kind: str, n_steps: int) -> np.ndarray:
     """Constant action schedules IPOPT starts from.
 
     The day problem is nonconvex and IPOPT finds local optima that differ by a
-    few tenths of a percent depending on the start; OPT keeps the best of
-    several starts (``min_power``: idle; ``cool``: triple minimum flow at 12 C;
+    few hundredths of a percent depending on the start; OPT keeps the best of
+    its ``starts`` (``min_power``: idle; ``cool``: triple minimum flow at 12 C;
     ``mid``: the middle of the box).
     """
     lb, ub = building.lb, building.ub
@@ -61,11 +63,19 @@ def initial_guess(building: Building, kind: str, n_steps: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class DayProblem:
-    """A parametric day-long NLP and the bookkeeping to fill and read it."""
+    """A parametric day-long NLP and the bookkeeping to fill and read it.
+
+    Decision vector ``z = [u_0..u_{N-1} (6 each), x_1..x_N (5 each), y_0..y_{N-1}]``:
+    actions, states (multiple shooting) and, per stage, the ``n_aux`` points
+    ``y`` of the squared-distance terms (:func:`projection_ops`).
+    """
 
     solver: ca.Function
     n_steps: int
     has_limit: bool
+    n_aux: int
+    aux_bounds: ca.Function  # (P, LO, HI, LIM) [1, N] each -> lower, upper [n_aux, N]
+    aux_values: ca.Function  # (X_prev, U, W) [., N] -> the projected quantities [n_aux, N]
 
     def params(self, x0: np.ndarray, w: np.ndarray, price: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                limit: np.ndarray | None) -> np.ndarray:
@@ -74,49 +84,103 @@ class DayProblem:
             parts.append(limit)
         return np.concatenate([np.asarray(p, dtype=float).ravel(order="F") for p in parts])
 
-    def pack(self, u: np.ndarray, x_next: np.ndarray) -> np.ndarray:
-        """Decision vector from actions ``[N, 6]`` and states ``x_1..x_N`` ``[N, 5]``."""
-        return np.concatenate([u.ravel(), x_next.ravel()])
+    def pack(self, u: np.ndarray, x_next: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Decision vector from actions ``[N, 6]``, states ``x_1..x_N`` ``[N, 5]`` and aux points ``[N, n_aux]``."""
+        return np.concatenate([u.ravel(), x_next.ravel(), y.ravel()])
 
-    def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n = self.n_steps
-        z = np.asarray(z).ravel()
-        return z[: n * N_ACTIONS].reshape(n, N_ACTIONS), z[n * N_ACTIONS:].reshape(n, N_ZONES)
+    def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        n, z = self.n_steps, np.asarray(z).ravel()
+        nu, nx = n * N_ACTIONS, n * N_ZONES
+        return (z[:nu].reshape(n, N_ACTIONS), z[nu:nu + nx].reshape(n, N_ZONES),
+                z[nu + nx:].reshape(n, self.n_aux))
 
-    def bounds(self, building: Building) -> tuple[np.ndarray, np.ndarray]:
-        """Action box on every step; states are free."""
+    def _aux_box(self, price: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                 limit: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        lim = np.zeros(self.n_steps) if limit is None else limit
+        lb, ub = self.aux_bounds(*(np.asarray(a, dtype=float).reshape(1, -1) for a in (price, lo, hi, lim)))
+        return lb.full().T, ub.full().T  # [N, n_aux]
+
+    def bounds(self, building: Building, price: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+               limit: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Action box on every step, free states, aux points in their intervals."""
         n = self.n_steps
-        lbx = np.concatenate([np.tile(building.lb, n), np.full(n * N_ZONES, -np.inf)])
-        ubx = np.concatenate([np.tile(building.ub, n), np.full(n * N_ZONES, np.inf)])
+        alb, aub = self._aux_box(price, lo, hi, limit)
+        lbx = np.concatenate([np.tile(building.lb, n), np.full(n * N_ZONES, -np.inf), alb.ravel()])
+        ubx = np.concatenate([np.tile(building.ub, n), np.full(n * N_ZONES, np.inf), aub.ravel()])
         return lbx, ubx
+
+    def aux_guess(self, x0: np.ndarray, u: np.ndarray, x_next: np.ndarray, w: np.ndarray, price: np.ndarray,
+                  lo: np.ndarray, hi: np.ndarray, limit: np.ndarray | None) -> np.ndarray:
+        """The optimal aux points for given actions and states (their projections): ``[N, n_aux]``.
+
+        With these the NLP's objective at the initial guess is the true cost of the guess.
+        """
+        x_prev = np.vstack([x0, x_next[:-1]])
+        v = self.aux_values(x_prev.T, u.T, np.asarray(w).T).full().T
+        alb, aub = self._aux_box(price, lo, hi, limit)
+        return np.clip(v, alb, aub)
+
+
+def projection_ops() -> tuple[Ops, list[tuple[ca.SX, ca.SX, ca.SX, ca.SX]]]:
+    """CasADi ops whose squared distances are smooth and exact, and the record of their aux variables.
+
+    ``dist(v, [lo, hi])^2 = min_{lo <= y <= hi} (v - y)^2``: each call creates a
+    variable ``y`` shaped like ``v``, bounded by ``[lo, hi]`` (bounds are cheap
+    for IPOPT: no constraint rows), and returns ``(v - y)^2``.  The optimum over
+    ``y`` is the projection of ``v``, so the problem's optimum and its cost are
+    unchanged, but the kinks of ``max(., 0)^2`` at the band edges and the power
+    limit are gone: on PC days IPOPT needs 2-5x fewer iterations (measured).
+    Records ``(y, v, lower, upper)``, the bounds as expressions of the stage's parameters.
+    """
+    records: list[tuple[ca.SX, ca.SX, ca.SX, ca.SX]] = []
+
+    def sqdist(v: ca.SX, lo: Any, hi: Any) -> ca.SX:
+        y = ca.SX.sym(f"y{len(records)}", v.shape[0])
+        ones = ca.DM.ones(v.shape[0])
+        records.append((y, v, ones * (-np.inf if lo is None else lo), ones * (np.inf if hi is None else hi)))
+        return (v - y) ** 2
+
+    return replace(get_ops("casadi"), sqdist=sqdist), records
 
 
 @lru_cache(maxsize=16)
 def build_day_problem(building: Building, n_steps: int, has_limit: bool, nu: float,
-                      ipopt: tuple[tuple[str, Any], ...] = ()) -> DayProblem:
-    """Build (once, cached) the multiple-shooting NLP of a day of ``n_steps``."""
-    ops = get_ops("casadi")
+                      ipopt: tuple[tuple[str, Any], ...] = (), smooth: bool = True) -> DayProblem:
+    """Build (once, cached) the multiple-shooting NLP of a day of ``n_steps``.
+
+    ``smooth``: write the comfort and PC terms with aux variables
+    (:func:`projection_ops`) rather than ``max(., 0)^2``.  Same optimum; fewer
+    iterations for OPT's cold day solves, more for MPC's warm-started short ones.
+    """
     xs, us, ws = ca.SX.sym("x", N_ZONES), ca.SX.sym("u", N_ACTIONS), ca.SX.sym("w", 6)
     pr, lo, hi, lim = (ca.SX.sym(n) for n in ("price", "lo", "hi", "limit"))
-    f_step = ca.Function("step", [xs, us, ws], [phy.step(building, xs, us, ws, ops)])
+    f_step = ca.Function("step", [xs, us, ws], [phy.step(building, xs, us, ws, get_ops("casadi"))])
+    ops, aux = projection_ops() if smooth else (get_ops("casadi"), [])
     cost = phy.stage_cost(building, xs, us, ws, pr, lo, hi, lim if has_limit else None, nu, ops)
-    f_cost = ca.Function("cost", [xs, us, ws, pr, lo, hi, lim], [cost])
+    ys = ca.vertcat(*[r[0] for r in aux]) if aux else ca.SX(0, 1)
+    f_cost = ca.Function("cost", [xs, us, ws, pr, lo, hi, lim, ys], [cost])
+    n, n_aux = n_steps, ys.shape[0]
+    def stack(i: int) -> ca.SX:
+        return ca.vertcat(*[r[i] for r in aux]) if aux else ca.SX(0, 1)
 
-    n = n_steps
+    aux_bounds = ca.Function("aux_bounds", [pr, lo, hi, lim], [stack(2), stack(3)]).map(n)
+    aux_values = ca.Function("aux_values", [xs, us, ws], [stack(1)]).map(n)
+
     U = ca.SX.sym("U", N_ACTIONS, n)
     X = ca.SX.sym("X", N_ZONES, n)  # X[:, k] is x_{k+1}
+    Y = ca.SX.sym("Y", n_aux, n)
     x0 = ca.SX.sym("x0", N_ZONES)
     W = ca.SX.sym("W", 6, n)
     P, LO, HI, LIM = (ca.SX.sym(name, 1, n) for name in ("P", "LO", "HI", "LIM"))
     X_prev = ca.horzcat(x0, X[:, : n - 1])
     g = X - f_step.map(n)(X_prev, U, W)
-    J = ca.sum2(f_cost.map(n)(X_prev, U, W, P, LO, HI, LIM if has_limit else ca.DM.zeros(1, n)))
+    J = ca.sum2(f_cost.map(n)(X_prev, U, W, P, LO, HI, LIM if has_limit else ca.DM.zeros(1, n), Y))
     p = [x0, ca.vec(W), ca.vec(P), ca.vec(LO), ca.vec(HI)] + ([ca.vec(LIM)] if has_limit else [])
-    # z = [u_0 (6), u_1 (6), ..., x_1 (5), x_2 (5), ...]
-    z = ca.vertcat(ca.vec(U), ca.vec(X))
+    z = ca.vertcat(ca.vec(U), ca.vec(X), ca.vec(Y))
     opts = {"ipopt": {**DEFAULT_IPOPT, **dict(ipopt)}, "print_time": False, "record_time": True}
     solver = ca.nlpsol("opt_day", "ipopt", {"x": z, "p": ca.vertcat(*p), "f": J, "g": ca.vec(g)}, opts)
-    return DayProblem(solver=solver, n_steps=n, has_limit=has_limit)
+    return DayProblem(solver=solver, n_steps=n, has_limit=has_limit, n_aux=n_aux,
+                      aux_bounds=aux_bounds, aux_values=aux_values)
 
 
 def rollout_states(building: Building, x0: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -134,7 +198,7 @@ class OPT:
 
     building: Building
     ipopt: dict[str, Any] = field(default_factory=dict)
-    starts: tuple[str, ...] = ("min_power", "cool", "mid")
+    starts: tuple[str, ...] = ("min_power",)
     progress: bool = True
     name: str = "opt"
     stats: list[dict[str, Any]] = field(default_factory=list, init=False)
@@ -152,14 +216,16 @@ class OPT:
         if u_guess is None:
             u_guess = initial_guess(b, "min_power", scenario.n_steps)
         limit = None if scenario.limit is None else scenario.limit[d]
-        z0 = prob.pack(u_guess, rollout_states(b, x0, u_guess, scenario.w[d]))
-        p = prob.params(x0, scenario.w[d], scenario.price[d], scenario.band_lo, scenario.band_hi, limit)
-        lbx, ubx = prob.bounds(b)
+        data = (scenario.price[d], scenario.band_lo, scenario.band_hi, limit)
+        x_guess = rollout_states(b, x0, u_guess, scenario.w[d])
+        z0 = prob.pack(u_guess, x_guess, prob.aux_guess(x0, u_guess, x_guess, scenario.w[d], *data))
+        p = prob.params(x0, scenario.w[d], *data)
+        lbx, ubx = prob.bounds(b, *data)
         tic = time.perf_counter()
         sol = prob.solver(x0=z0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
         wall = time.perf_counter() - tic
         st = prob.solver.stats()
-        u, _ = prob.unpack(sol["x"].full())
+        u, _, _ = prob.unpack(sol["x"].full())
         info = {"date": scenario.days[d].strftime("%Y-%m-%d"), "status": st["return_status"],
                 "success": bool(st["success"]), "iterations": int(st["iter_count"]),
                 "objective": float(sol["f"]), "solve_s": wall}

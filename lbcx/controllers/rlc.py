@@ -7,6 +7,10 @@ GAE, a budget in iterations, environment steps or wall seconds.  Ray starts
 locally by default; ``trainer.ray_address`` attaches to a running cluster
 (``auto`` or ``ray://host:port``), which is how training scales past one machine
 (``num_env_runners`` remote samplers, ``num_envs_per_env_runner`` each).
+A job launched as a Ray task (``hydra/launcher=ray``) finds Ray connected and
+does not start it again: its env runners (none by default: sampling in the
+job's own process) are actors of that cluster, owned by the job and stopped
+with it.
 
 The test evaluation runs the deterministic (mean) action of the trained
 policy through the same simulator as every other controller.  Curves,
@@ -84,6 +88,10 @@ class RLC(PolicyLearner):
             elif self.cfg["num_cpus"]:
                 kw["num_cpus"] = int(self.cfg["num_cpus"])
             ray.init(**kw)
+        elif self.cfg["ray_address"] or self.cfg["num_cpus"]:
+            # Already connected: this job is a Ray task (hydra/launcher=ray) or Ray was started earlier
+            # in this process.  Its env runners are created on that cluster, owned by this job, and stop with it.
+            log.info("Ray is already initialized: trainer.ray_address and trainer.num_cpus are not used")
         register_env(ENV_NAME, _env_creator)
 
     def algorithm_config(self, train: Scenario) -> Any:
