@@ -129,3 +129,12 @@ def test_end_to_end_through_the_app(controller, tmp_path, monkeypatch):
     assert r["metrics.test/solves"] == 2 * 24 and r["metrics.test/solve_s_median"] > 0
     arts = {a.path for a in mlflow.MlflowClient().list_artifacts(r["run_id"])}
     assert "solver_stats.csv" in arts
+
+
+def test_mpc_survives_failing_every_solve(short_tou, building):
+    """No solve converges (max_iter 0): every step is counted and falls back to minimum power, no crash
+    (a fallback plan has no multipliers, so the next solve starts cold from its actions)."""
+    ctrl = MPC(building, horizon=4, ipopt={"max_iter": 0})
+    r = simulate(ctrl, short_tou.subset([0]), building, lookahead=4)
+    assert ctrl.failures == short_tou.n_steps
+    assert np.allclose(r.u[0], building.u_min_power)

@@ -12,6 +12,10 @@ gamma: 0.99
 lambda_: 0.95
 clip_param: 0.2
 entropy_coeff: 0.0
+# The value loss is clipped at vf_clip_param; PPO sees reward_scale x (-stage cost), so that a
+# day's return is O(10), not O(1000) (curves stay in cost units).
+vf_clip_param: 10.0
+reward_scale: 0.01
 # Sampling: 0 runners samples in the driver; N remote runners with M environments each.
 num_env_runners: 0
 num_envs_per_env_runner: 1

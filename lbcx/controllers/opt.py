@@ -96,6 +96,8 @@ class DayProblem:
 
     def _aux_box(self, price: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                  limit: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        if not self.n_aux:  # the kinked form: nothing to evaluate (MPC calls this at every step)
+            return np.zeros((self.n_steps, 0)), np.zeros((self.n_steps, 0))
         lim = np.zeros(self.n_steps) if limit is None else limit
         lb, ub = self.aux_bounds(*(np.asarray(a, dtype=float).reshape(1, -1) for a in (price, lo, hi, lim)))
         return lb.full().T, ub.full().T  # [N, n_aux]
@@ -115,6 +117,8 @@ class DayProblem:
 
         With these the NLP's objective at the initial guess is the true cost of the guess.
         """
+        if not self.n_aux:
+            return np.zeros((self.n_steps, 0))
         x_prev = np.vstack([x0, x_next[:-1]])
         v = self.aux_values(x_prev.T, u.T, np.asarray(w).T).full().T
         alb, aub = self._aux_box(price, lo, hi, limit)
@@ -160,6 +164,7 @@ def build_day_problem(building: Building, n_steps: int, has_limit: bool, nu: flo
     ys = ca.vertcat(*[r[0] for r in aux]) if aux else ca.SX(0, 1)
     f_cost = ca.Function("cost", [xs, us, ws, pr, lo, hi, lim, ys], [cost])
     n, n_aux = n_steps, ys.shape[0]
+
     def stack(i: int) -> ca.SX:
         return ca.vertcat(*[r[i] for r in aux]) if aux else ca.SX(0, 1)
 

@@ -45,7 +45,10 @@ TRAINER_DEFAULTS: dict[str, Any] = {
     "iterations": 50, "env_steps": None, "wall_s": None,
     # PPO
     "lr": 5e-5, "train_batch_size": 4032, "minibatch_size": 576, "num_epochs": 10, "gamma": 0.99,
-    "lambda_": 0.95, "clip_param": 0.2, "entropy_coeff": 0.0,
+    "lambda_": 0.95, "clip_param": 0.2, "entropy_coeff": 0.0, "vf_clip_param": 10.0,
+    # PPO learns from reward_scale * (-stage cost): O(1) returns suit its value loss (clipped at
+    # vf_clip_param); a day's raw cost is O(1000).  Curves are logged in cost units.
+    "reward_scale": 0.01,
     # scale-out
     "num_env_runners": 0, "num_envs_per_env_runner": 1, "ray_address": None, "num_cpus": None,
     # tracking
@@ -56,9 +59,14 @@ ENV_NAME = "lbcx_small_office"
 
 
 def _env_creator(cfg: Mapping[str, Any]) -> Any:
+    import gymnasium as gym
+
     from lbcx.envs import SmallOfficeEnv
 
-    return SmallOfficeEnv(**dict(cfg))
+    cfg = dict(cfg)
+    scale = float(cfg.pop("reward_scale", 1.0))
+    env = SmallOfficeEnv(**cfg)
+    return env if scale == 1.0 else gym.wrappers.TransformReward(env, lambda r: scale * r)
 
 
 @dataclass
@@ -100,7 +108,8 @@ class RLC(PolicyLearner):
 
         c = self.cfg
         hidden = self.hidden_layers
-        env_cfg = {"scenario": train, "building": self.building, "lookahead": self.lookahead}
+        env_cfg = {"scenario": train, "building": self.building, "lookahead": self.lookahead,
+                   "reward_scale": float(c["reward_scale"])}
         return (PPOConfig()
                 .environment(env=ENV_NAME, env_config=env_cfg)
                 .env_runners(num_env_runners=int(c["num_env_runners"]),
@@ -108,7 +117,8 @@ class RLC(PolicyLearner):
                 .training(lr=float(c["lr"]), train_batch_size_per_learner=int(c["train_batch_size"]),
                           minibatch_size=int(c["minibatch_size"]), num_epochs=int(c["num_epochs"]),
                           gamma=float(c["gamma"]), lambda_=float(c["lambda_"]), clip_param=float(c["clip_param"]),
-                          entropy_coeff=float(c["entropy_coeff"]), use_gae=True)
+                          entropy_coeff=float(c["entropy_coeff"]), vf_clip_param=float(c["vf_clip_param"]),
+                          use_gae=True)
                 .rl_module(model_config=DefaultModelConfig(fcnet_hiddens=hidden, head_fcnet_hiddens=[],
                                                            vf_share_layers=False))
                 .debugging(seed=self.seed))
@@ -159,7 +169,7 @@ class RLC(PolicyLearner):
             row = {"iteration": it, "episodes": float(er.get("num_episodes_lifetime", 0)),
                    "env_steps": float(res.get("num_env_steps_sampled_lifetime", 0)),
                    "wall_s": time.perf_counter() - wall0,
-                   "train/cost_mean": -float(er.get("episode_return_mean", np.nan))}
+                   "train/cost_mean": -float(er.get("episode_return_mean", np.nan)) / float(c["reward_scale"])}
             last = self._spent(wall0, extra=row)
             self._module = algo.get_module()
             if val is not None and (it % int(c["val_every"]) == 0 or last):
