@@ -201,12 +201,17 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 2, batch_days: int = 8) -> 
     return rows
 
 
+#: The RLC benchmark's PPO settings: lr 3e-4 (15 min, TOU K=3: +51% vs OPT; 1e-3: +139%;
+#: the paper's 5e-5 before reward scaling: +107%), sampling in one env runner beside the learner.
+RLC_BENCH = ("trainer.lr=3e-4",)
+
+
 def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3) -> list[dict[str, Any]]:
     """RLC on TOU K=3: environment steps per second, then PPO with the test error at wall-clock milestones."""
     from lbcx.envs import SmallOfficeEnv
 
     exp = build(compose_config([f"program={program}", f"lookahead={K}", "progress=false", "controller=rlc",
-                                "trainer.iterations=null", "trainer.num_env_runners=1"]))
+                                "trainer.iterations=null", "trainer.num_env_runners=1", *RLC_BENCH]))
     train, test = exp.scenario("train"), exp.scenario("test")
     env = SmallOfficeEnv(lookahead=K, scenario=train, building=exp.building)
     env.reset(seed=0)
