@@ -35,3 +35,21 @@ def test_tiny_ppo_run_tracks_resumes_and_evaluates(tmp_path, monkeypatch):
     # Evaluation alone from the best checkpoint reproduces the first run's test cost.
     again = run(compose_config([*TINY, f"controller.checkpoint={rid}", f"mlflow.tracking_uri={uri}"])).iloc[0]
     assert again["cost_mean"] == pytest.approx(first["cost_mean"], rel=1e-6)
+
+
+def test_ppo_sees_scaled_rewards_of_the_same_env(short_tou, building):
+    """RLC's env creator scales the reward (PPO's value loss is clipped); the cost itself is unchanged."""
+    import numpy as np
+
+    from lbcx.controllers.rlc import _env_creator
+
+    cfg = {"scenario": short_tou, "building": building, "lookahead": 3}
+    plain, scaled = _env_creator({**cfg, "reward_scale": 1.0}), _env_creator({**cfg, "reward_scale": 0.01})
+    for env in (plain, scaled):
+        env.reset(seed=0, options={"day": 1})
+    a = np.full(6, 0.3, dtype=np.float32)
+    for _ in range(5):
+        _, r1, _, _, info1 = plain.step(a)
+        _, r2, _, _, info2 = scaled.step(a)
+        assert r1 == pytest.approx(-info1["cost"]) and r2 == pytest.approx(0.01 * r1, rel=1e-12)
+        assert info2["cost"] == info1["cost"] > 0

@@ -8,3 +8,6 @@ horizon: null
 warm_start: true
 # Extra IPOPT options over lbcx.controllers.mpc.MPC_IPOPT, e.g. {tol: 1e-8}.
 ipopt: {}
+# Comfort and PC terms as smooth aux-variable squared distances (OPT's form) instead of max(., 0)^2:
+# same optimum; measured 32% faster on PC at K=48, 10-27% slower on TOU and on PC at K=12.
+smooth: false
