@@ -203,6 +203,7 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 2, batch_days: int = 8) -> 
 
 #: The RLC benchmark's PPO settings: lr 3e-4 (15 min, TOU K=3: +51% vs OPT; 1e-3: +139%;
 #: the paper's 5e-5 before reward scaling: +107%), sampling in one env runner beside the learner.
+#: Measured Dec 2026: +56% at 15 min, +49% at 30 min, +24.8% at 60 min (target 10%).
 RLC_BENCH = ("trainer.lr=3e-4",)
 
 
