@@ -78,40 +78,32 @@ class MPC(RecedingHorizon):
             info = {**cold, "retried": True, "iterations": info["iterations"] + cold["iterations"]}
         return plan, info
 
-    def _inputs(self, prob: DayProblem, win: Window, warm: Plan | None,
-                guess: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """IPOPT's inputs for one window: warm (primal and dual from ``warm``) or cold from actions ``guess``."""
+    def _solve(self, win: Window, warm: Plan | None,
+               guess: np.ndarray | None = None) -> tuple[Plan | None, dict[str, Any]]:
+        """One IPOPT solve: warm (primal and dual from ``warm``) or cold from actions ``guess``."""
         b = self.building
+        prob = self.problem(win.K, win.limit is not None, self._nu, warm is not None)
         lbu, ubu = win.action_bounds(b)
         data = (win.price, win.lo, win.hi, win.limit)
-        lbx, ubx = prob.bounds(b, *data)
+        box = prob.aux_box(*data)
+        lbx, ubx = prob.bounds(b, box)
         lbx[: lbu.size], ubx[: ubu.size] = lbu.ravel(), ubu.ravel()
-        kw: dict[str, np.ndarray] = {"p": prob.params(win.x0, win.w, *data), "lbx": lbx, "ubx": ubx}
+        kw: dict[str, Any] = {}
         if warm is not None:
             ex = warm.extra
-            kw |= {"lam_x0": prob.pack(ex["lam_u"], ex["lam_x"], ex["lam_y"]), "lam_g0": ex["lam_g"].ravel()}
+            kw = {"lam_x0": prob.pack(ex["lam_u"], ex["lam_x"], ex["lam_y"]), "lam_g0": ex["lam_g"].ravel()}
             u0, x0 = np.clip(warm.u, lbu, ubu), warm.x
         else:
             u0 = np.clip(guess, lbu, ubu) if guess is not None else np.tile(b.u_min_power, (win.K, 1))
             x0 = rollout_states(b, win.x0, u0, win.w)
-        kw["x0"] = prob.pack(u0, x0, prob.aux_guess(win.x0, u0, x0, win.w, *data))
-        return kw
-
-    def _plan(self, prob: DayProblem, win: Window, z: np.ndarray, lam_x: np.ndarray, lam_g: np.ndarray) -> Plan:
-        u, x, _ = prob.unpack(z)
-        lam_u, lam_xs, lam_y = prob.unpack(lam_x)
-        lbu, ubu = win.action_bounds(self.building)
-        extra = {"lam_u": lam_u, "lam_x": lam_xs, "lam_y": lam_y, "lam_g": lam_g.reshape(win.K, -1)}
-        return Plan(np.clip(u, lbu, ubu), x, extra)
-
-    def _solve(self, win: Window, warm: Plan | None,
-               guess: np.ndarray | None = None) -> tuple[Plan | None, dict[str, Any]]:
-        """One IPOPT solve of one window."""
-        prob = self.problem(win.K, win.limit is not None, self._nu, warm is not None)
-        sol = prob.solver(lbg=0.0, ubg=0.0, **self._inputs(prob, win, warm, guess))
+        z0 = prob.pack(u0, x0, prob.aux_guess(win.x0, u0, x0, win.w, box))
+        sol = prob.solver(x0=z0, p=prob.params(win.x0, win.w, *data), lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0, **kw)
         st = prob.solver.stats()
         info = {"success": bool(st["success"]), "status": st["return_status"], "iterations": int(st["iter_count"]),
                 "objective": float(sol["f"]), "solver_s": float(st.get("t_wall_total", float("nan")))}
         if not st["success"]:
             return None, info
-        return self._plan(prob, win, sol["x"].full(), sol["lam_x"].full(), sol["lam_g"].full()), info
+        u, x, _ = prob.unpack(sol["x"].full())
+        lam_u, lam_x, lam_y = prob.unpack(sol["lam_x"].full())
+        extra = {"lam_u": lam_u, "lam_x": lam_x, "lam_y": lam_y, "lam_g": sol["lam_g"].full().reshape(win.K, -1)}
+        return Plan(np.clip(u, lbu, ubu), x, extra), info

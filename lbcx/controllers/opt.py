@@ -94,25 +94,25 @@ class DayProblem:
         return (z[:nu].reshape(n, N_ACTIONS), z[nu:nu + nx].reshape(n, N_ZONES),
                 z[nu + nx:].reshape(n, self.n_aux))
 
-    def _aux_box(self, price: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+    def aux_box(self, price: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                  limit: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds ``[N, n_aux]`` of the aux points (computed once per solve, used twice)."""
         if not self.n_aux:  # the kinked form: nothing to evaluate (MPC calls this at every step)
             return np.zeros((self.n_steps, 0)), np.zeros((self.n_steps, 0))
         lim = np.zeros(self.n_steps) if limit is None else limit
         lb, ub = self.aux_bounds(*(np.asarray(a, dtype=float).reshape(1, -1) for a in (price, lo, hi, lim)))
         return lb.full().T, ub.full().T  # [N, n_aux]
 
-    def bounds(self, building: Building, price: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-               limit: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """Action box on every step, free states, aux points in their intervals."""
+    def bounds(self, building: Building, box: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Action box on every step, free states, aux points in their intervals (``box``: :meth:`aux_box`)."""
         n = self.n_steps
-        alb, aub = self._aux_box(price, lo, hi, limit)
+        alb, aub = box
         lbx = np.concatenate([np.tile(building.lb, n), np.full(n * N_ZONES, -np.inf), alb.ravel()])
         ubx = np.concatenate([np.tile(building.ub, n), np.full(n * N_ZONES, np.inf), aub.ravel()])
         return lbx, ubx
 
-    def aux_guess(self, x0: np.ndarray, u: np.ndarray, x_next: np.ndarray, w: np.ndarray, price: np.ndarray,
-                  lo: np.ndarray, hi: np.ndarray, limit: np.ndarray | None) -> np.ndarray:
+    def aux_guess(self, x0: np.ndarray, u: np.ndarray, x_next: np.ndarray, w: np.ndarray,
+                  box: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
         """The optimal aux points for given actions and states (their projections): ``[N, n_aux]``.
 
         With these the NLP's objective at the initial guess is the true cost of the guess.
@@ -121,8 +121,7 @@ class DayProblem:
             return np.zeros((self.n_steps, 0))
         x_prev = np.vstack([x0, x_next[:-1]])
         v = self.aux_values(x_prev.T, u.T, np.asarray(w).T).full().T
-        alb, aub = self._aux_box(price, lo, hi, limit)
-        return np.clip(v, alb, aub)
+        return np.clip(v, *box)
 
 
 def projection_ops() -> tuple[Ops, list[tuple[ca.SX, ca.SX, ca.SX, ca.SX]]]:
@@ -223,9 +222,10 @@ class OPT:
         limit = None if scenario.limit is None else scenario.limit[d]
         data = (scenario.price[d], scenario.band_lo, scenario.band_hi, limit)
         x_guess = rollout_states(b, x0, u_guess, scenario.w[d])
-        z0 = prob.pack(u_guess, x_guess, prob.aux_guess(x0, u_guess, x_guess, scenario.w[d], *data))
+        box = prob.aux_box(*data)
+        z0 = prob.pack(u_guess, x_guess, prob.aux_guess(x0, u_guess, x_guess, scenario.w[d], box))
         p = prob.params(x0, scenario.w[d], *data)
-        lbx, ubx = prob.bounds(b, *data)
+        lbx, ubx = prob.bounds(b, box)
         tic = time.perf_counter()
         sol = prob.solver(x0=z0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
         wall = time.perf_counter() - tic
