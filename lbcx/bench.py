@@ -89,14 +89,15 @@ def bench_sim() -> list[dict[str, Any]]:
 MPC_TARGETS = {("mpc", 48): 2.0, ("mpc", 12): 0.6, ("mpcc", 48): 1.5}
 
 
-def bench_mpc(programs: list[str], days: int, lookaheads: list[int]) -> list[dict[str, Any]]:
+def bench_mpc(programs: list[str], days: int, lookaheads: list[int],
+              names: tuple[str, ...] = ("mpc", "mpcc")) -> list[dict[str, Any]]:
     rows = []
     for prog in programs:
         exp = _experiment(prog, days)
         sc = exp.scenario("test")
         has_limit, nu = sc.limit is not None, float(sc.nu)
         opt_cost = simulate(OPT(exp.building, progress=False), sc, exp.building).daily_cost.mean()
-        for name, cls in (("mpc", MPC), ("mpcc", MPCC)):
+        for name, cls in ((n, {"mpc": MPC, "mpcc": MPCC}[n]) for n in names):
             for K in lookaheads:
                 ctrl = cls(exp.building)
                 tic = time.perf_counter()  # one-off graph build / DPP compile, outside the per-day time
@@ -247,6 +248,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--days", type=int, default=3, help="test days per program")
     parser.add_argument("--programs", nargs="*", default=["tou", "rtp", "pc"])
     parser.add_argument("--lookaheads", nargs="*", type=int, default=[3, 6, 12, 24, 36, 48])
+    parser.add_argument("--mpc", nargs="*", default=["mpc", "mpcc"], choices=["mpc", "mpcc"],
+                        help="which receding-horizon controllers the mpc section times")
     parser.add_argument("--dpc-epochs", type=int, default=70)
     parser.add_argument("--rlc-minutes", nargs="*", type=float, default=[15, 30, 60],
                         help="RLC wall-clock training milestones (minutes)")
@@ -260,7 +263,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     if "sim" in sections:
         rows += bench_sim()
     if "mpc" in sections:
-        rows += bench_mpc(args.programs, args.days, args.lookaheads)
+        rows += bench_mpc(args.programs, args.days, args.lookaheads, tuple(args.mpc))
     if "dpc" in sections:
         rows += bench_dpc(epochs=args.dpc_epochs)
     if "mpccl" in sections:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cvxpy as cp
 import mlflow
 import numpy as np
 import pytest
@@ -72,14 +73,17 @@ def test_mpcc_problem_is_the_physics_twin(short_tou, building):
     for k in range(K):
         xs.append(phy.step_linearized(building, xs[-1], u[k], win.w[k], win.u_prev, win.T0))
     xs = np.array(xs)
-    load = phy.chiller_load_linearized(building, u, win.w, win.u_prev)
-    cvx.U.value, cvx.X.value = u, xs
-    S = next(v for v in cvx.problem.variables() if v.name() == "S")
-    S.value = np.maximum(load, 0.0)
-    assert all(c.violation().max() < 1e-9 for c in cvx.problem.constraints)
+    # With the plan fixed, the problem is feasible (its dynamics are the twin's) and its minimum over
+    # the aux variables (chiller epigraph, comfort violations) is the twin's cost of that plan.
+    pinned = [cvx.U == u, cvx.X == xs]  # noqa: SIM300 (cvx.U is a variable, not a constant)
+    fixed = cp.Problem(cvx.problem.objective, [*cvx.problem.constraints, *pinned])
+    fixed.solve(solver="CLARABEL")
+    assert fixed.status == cp.OPTIMAL
     p_total = phy.power_linearized(building, u, win.w, win.u_prev)[2]
-    twin = phy.cost_terms(building, xs[:-1], u, win.w, win.price, win.lo, win.hi, p_total=p_total)["cost"]
-    assert cvx.problem.objective.value == pytest.approx(twin.sum(), rel=1e-10)
+    terms = phy.cost_terms(building, xs[:-1], u, win.w, win.price, win.lo, win.hi, p_total=p_total)
+    twin = terms["cost"]
+    assert fixed.value == pytest.approx(twin.sum(), rel=1e-7)
+    assert terms["comfort_cost"].sum() > 1.0  # some zones outside the band: the comfort aux variables bind
     # Stage 0 is at the linearisation point: exact next state and exact stage cost.
     assert np.allclose(xs[1], phy.step(building, win.x0, u[0], win.w[0]), atol=1e-12)
     exact0 = phy.stage_cost(building, win.x0, u[0], win.w[0], win.price[0], win.lo[0], win.hi[0])

@@ -16,7 +16,8 @@ expressions.  Each step only writes parameter values and calls the solver.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import time
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any
 
@@ -24,7 +25,7 @@ import cvxpy as cp
 import numpy as np
 
 from lbcx.building import physics as phy
-from lbcx.building.backends import get_ops
+from lbcx.building.backends import Ops, get_ops
 from lbcx.building.physics import N_ACTIONS, N_ZONES, Building
 from lbcx.controllers.receding import Plan, RecedingHorizon, Window
 
@@ -58,6 +59,31 @@ class ConvexProblem:
             self.params[k].value = np.asarray(v, dtype=float)
 
 
+def projection_ops() -> tuple[Ops, list[cp.Constraint]]:
+    """cvxpy ops whose squared distances use a bounded variable, and the list of its bounds.
+
+    ``dist(v, [lo, hi])^2 = min_{lo <= y <= hi} (v - y)^2`` (the same exact
+    reformulation as OPT's, :func:`lbcx.controllers.opt.projection_ops`).  cvxpy
+    writes ``max(., 0)^2`` as two epigraph variables and four inequalities per
+    entry; this form needs one variable and two bounds, so the conic problem is a
+    fifth smaller, and Clarabel needs fewer iterations (K=48 TOU, 3 days: 13.2
+    against 17.3 mean, same costs to 1e-5).  Only for affine ``v`` (the zone
+    temperatures): ``(v - y)^2`` of a convex ``v`` (the PC penalty's power, with
+    the fan's cube) is not DCP, and those keep ``max(v - hi, 0)^2``.
+    """
+    cons: list[cp.Constraint] = []
+    plain = get_ops("cvxpy")
+
+    def sqdist(v: cp.Expression, lo: Any, hi: Any) -> cp.Expression:
+        if not v.is_affine():
+            return phy.outside_sq(v, lo, hi, plain)
+        z = cp.Variable(v.shape)  # z = v - y, the violation: y = v - z in [lo, hi]
+        cons.extend(([] if lo is None else [v - z >= lo]) + ([] if hi is None else [v - z <= hi]))
+        return cp.square(z)
+
+    return replace(plain, sqdist=sqdist), cons
+
+
 @lru_cache(maxsize=32)
 def build_convex_problem(building: Building, K: int, has_limit: bool, nu: float,
                          terminal: str | None = None) -> ConvexProblem:
@@ -69,7 +95,7 @@ def build_convex_problem(building: Building, K: int, has_limit: bool, nu: float,
     """
     if terminal not in (None, "linear", "quadratic"):
         raise ValueError(f"controller.form={terminal!r}: expected linear or quadratic")
-    ops = get_ops("cvxpy")
+    ops, aux_bounds = projection_ops()
     P = {
         "x0": cp.Parameter(N_ZONES, name="x0"),
         "F": cp.Parameter((N_ZONES, N_ZONES), name="F"),
@@ -108,7 +134,7 @@ def build_convex_problem(building: Building, K: int, has_limit: bool, nu: float,
         objective = objective + P["theta"] @ X[K]
     if terminal == "quadratic":
         objective = objective + cp.sum(cp.multiply(P["q"], cp.square(X[K])))
-    problem = cp.Problem(cp.Minimize(objective), cons)
+    problem = cp.Problem(cp.Minimize(objective), cons + aux_bounds)
     if not problem.is_dcp(dpp=True):  # a modelling error, not a user error
         raise RuntimeError("MPC-C problem is not DPP")
     return ConvexProblem(problem, P, U, X, K)
@@ -131,6 +157,13 @@ class MPCC(RecedingHorizon):
         return solve_convex(cvx, self.solver, self.solver_options, warm is not None)
 
 
+#: Clarabel settings under the user's ``solver_options``.  Iterative refinement of each KKT solve
+#: (on by default) took half of Clarabel's time here for no change in the iterations or the optimum
+#: (K=48: 15 iterations either way, objective equal to 1e-9); presolve has nothing to remove in
+#: this problem (no free rows) but costs its check on every update.  Measured: 6.8 -> 2.8 s per day.
+CLARABEL_DEFAULTS: dict[str, Any] = {"iterative_refinement_enable": False, "presolve_enable": False}
+
+
 def solve_convex(cvx: ConvexProblem, solver: str, options: dict[str, Any],
                  warm: bool) -> tuple[Plan | None, dict[str, Any]]:
     """Solve, and read the plan; ``(None, info)`` unless the solver reports an optimum.
@@ -147,10 +180,13 @@ def solve_convex(cvx: ConvexProblem, solver: str, options: dict[str, Any],
     data, chain, inverse = cvx.problem.get_problem_data(solver, enforce_dpp=True)
     # The solver cache lets Clarabel update the previous solver's data in place (same sparsity)
     # instead of setting up a new one.
-    raw = chain.solver.solve_via_data(data, True, False, dict(options), solver_cache=cvx.cache)
+    tic = time.perf_counter()
+    raw = chain.solver.solve_via_data(data, True, False, {**CLARABEL_DEFAULTS, **options}, solver_cache=cvx.cache)
     status = str(raw.status)
+    # Wall time of the data update and the solve (Clarabel's own solve_time read above the caller's
+    # wall clock here, so it is not used).
     info = {"success": status in ("Solved", "AlmostSolved"), "status": status, "iterations": int(raw.iterations),
-            "solver_s": float(raw.solve_time)}
+            "solver_s": time.perf_counter() - tic}
     if not info["success"]:
         return None, info
     # The last reduction that records variable offsets maps the solver's primal vector.

@@ -15,8 +15,10 @@ linearisation point, which moves with the trajectory -- into ``theta``.
 ``tbptt`` (default 48 steps) cuts the day into chunks with an update after
 each: six times more updates per solve, at the price of gradients that stop
 at chunk boundaries (``tbptt: null`` is eq. 11 exactly, one update per batch
-of whole days).  The layer's derivative is diffcp's ``dense`` mode: its
-``lsqr`` default disagreed with finite differences by up to 3x on this problem.
+of whole days).  The layer's derivative is diffcp's ``lpgd`` mode (two tilted
+re-solves per call; see :meth:`MPCCL.derivative_args`): its ``lsqr`` default
+disagreed with finite differences by up to 3x on this problem, and ``dense``
+(exact too) costs 25x more.
 
 At test time the learned ``theta`` goes into the plain cvxpy problem of
 MPC-C (the fast path), which is the same problem.
@@ -44,7 +46,7 @@ log = logging.getLogger(__name__)
 
 TRAINER_DEFAULTS: dict[str, Any] = {
     "epochs": 3, "lr": 1.0, "batch_days": 8, "val_every": 1, "checkpoint_every": 1,
-    "resume_from": None, "tbptt": 48, "layer_solver": "Clarabel", "derivative": "dense",
+    "resume_from": None, "tbptt": 48, "layer_solver": "Clarabel", "derivative": "lpgd", "lpgd_tau": 1e-2,
 }
 
 
@@ -171,10 +173,26 @@ class MPCCL(MPCC):
             self._layers[key] = (layer, names)
         return self._layers[key]
 
-    def rollout(self, h: Horizons, chunk_done: Any = None) -> torch.Tensor:
+    def derivative_args(self) -> dict[str, Any]:
+        """diffcp's derivative settings (only applied, and only accepted, when a gradient is taken).
+
+        ``lpgd`` (default) differentiates by two extra solves of the problem with its
+        objective tilted by ``+-tau`` times the incoming gradient: 25x cheaper per layer
+        call than ``dense``, which factors a dense matrix of the whole KKT system (K=12,
+        8 days: 0.05 + 0.08 s against 1.43 + 1.59 s forward + backward), and it agrees
+        with finite differences as well (1 hour, K=6: within 0.1%).
+        """
+        mode = str(self.cfg["derivative"])
+        if not mode.startswith("lpgd"):
+            return {"mode": mode}
+        return {"mode": mode, "derivative_kwargs": {"tau": float(self.cfg["lpgd_tau"]), "rho": 0.0}}
+
+    def rollout(self, h: Horizons, chunk_done: Any = None, offset: int = 0) -> torch.Tensor:
         """Daily realised costs ``[B]`` of the closed loop through the layer and the exact torch plant.
 
-        ``chunk_done(partial_cost)`` is called every ``tbptt`` steps (then the state is detached).
+        ``chunk_done(partial_cost)`` is called every ``tbptt`` steps, the first after
+        ``tbptt - offset`` (then the state is detached).  A random ``offset`` per batch moves
+        the cuts around the clock, so no time of day always loses the gradient of what follows it.
         """
         b, ops = self.building, get_ops("torch")
         K = h.hw.shape[2]
@@ -192,19 +210,18 @@ class MPCCL(MPCC):
                     "hi": h.hhi[t], "lbu": h.lbu[t], "ubu": h.ubu[t], "theta": self.theta[h.j[t]],
                     "limit": None if h.hlimit is None else h.hlimit[t],
                     "q": torch.nn.functional.softplus(self.q_raw[h.j[t]])}
-            # diffcp's derivative mode only applies (and is only accepted) when a gradient is taken.
-            args = {"mode": self.cfg["derivative"]} if torch.is_grad_enabled() else {}
+            args = self.derivative_args() if torch.is_grad_enabled() else {}
             (U,) = layer(*[vals[n] for n in names], solver_args=args)
             u = torch.maximum(torch.minimum(U[:, 0], ub), lb)
             limit = None if h.limit is None else h.limit[:, t]
             cost = phy.stage_cost(b, x, u, h.w[:, t], h.price[:, t], h.lo[t], h.hi[t], limit, h.nu, ops)
             chunk = chunk + cost
             x, u_prev = phy.step(b, x, u, h.w[:, t], ops), u
-            if chunk_done is not None and tbptt and (t + 1) % int(tbptt) == 0:
+            if chunk_done is not None and tbptt and (t + 1 + offset) % int(tbptt) == 0:
                 chunk_done(chunk)
                 total, chunk = total + chunk.detach(), torch.zeros_like(total)
                 x, u_prev = x.detach(), u_prev.detach()
-        if chunk_done is not None and (not tbptt or h.w.shape[1] % int(tbptt)):
+        if chunk_done is not None and (not tbptt or (h.w.shape[1] + offset) % int(tbptt)):
             chunk_done(chunk)
         return total + (chunk.detach() if chunk_done is not None else chunk)
 
@@ -227,7 +244,8 @@ class MPCCL(MPCC):
         def epoch_fn(epoch: int, rng: np.random.Generator) -> list[float]:
             order, costs = rng.permutation(B), []
             for i in range(0, B, bs):
-                costs.extend(self.rollout(data.days(order[i:i + bs]), update).tolist())
+                offset = int(rng.integers(int(self.cfg["tbptt"]))) if self.cfg["tbptt"] else 0
+                costs.extend(self.rollout(data.days(order[i:i + bs]), update, offset).tolist())
             return costs
 
         def val_fn() -> float:
