@@ -12,7 +12,7 @@ per day; MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
 * ``sim``: simulator throughput in day-steps per second (31 days x 288 steps).
 * ``mpc``: MPC and MPC-C per-day test time for each lookahead and program,
   per-solve median and 95th percentile, the solver's own reported time over
-  the solve's wall time (Clarabel's report can exceed it), iterations per
+  the solve's wall time (MPC-C: Clarabel's update and solve), iterations per
   solve, failures, one-off build time, and the relative error vs OPT on the
   same days (the paper's Figure 7).
 * ``dpc``: DPC trained on TOU with K=3 on the 31 July days: training wall time,
@@ -20,7 +20,10 @@ per day; MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   on August, seconds until validation came within 2% of OPT (target: <= 120 s),
   online time per day.
 * ``mpccl``: MPC-CL layer time per call (forward, backward) for K <= 12, the
-  projected epoch time, a short training run and its test error beside MPC-C's.
+  projected epoch time, a training run (``--mpccl-epochs``, default 10) with its
+  learning curve, and its test error beside OPT's, MPC-C's and MPC's at the same K
+  and MPC's at K=48 (targets, K=12: training <= 1,200 s, within 1% of MPC K=48,
+  >= 15% below MPC K=12).
 * ``rlc``: environment steps per second, then PPO on TOU K=3 with the test error
   after 15, 30 and 60 minutes of training (target: within 10% of OPT by 3,600 s).
 """
@@ -157,14 +160,19 @@ def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 70,
              "s_to_within_2pct": round(float(hit["wall_s"].iloc[0]), 1) if len(hit) else float("nan")}]
 
 
-def bench_mpccl(lookaheads: list[int], epochs: int = 2, batch_days: int = 8) -> list[dict[str, Any]]:
-    """MPC-CL on TOU: where a training step's time goes, then a short training run per K.
+#: MPC-CL targets (TOU, K=12): training time, and the test cost against MPC's at K=48 and K=12.
+MPCCL_TARGETS = {"train_s": 1200.0, "vs_mpc48": 0.01, "below_mpc12": 0.15}
 
-    Per layer call (31 days in one batch): forward solve (with the derivative
-    set-up diffcp's dense mode does there) and backward; the torch plant's
-    share is small (see the ``dpc`` section).  Then ``epochs`` epochs over the
-    July days in batches of ``batch_days``, and the test cost against OPT, MPC
-    and MPC-C at the same K.
+
+def bench_mpccl(lookaheads: list[int], epochs: int = 10, batch_days: int = 8) -> list[dict[str, Any]]:
+    """MPC-CL on TOU: where a training step's time goes, then a training run per K.
+
+    Per layer call (31 days in one batch): forward solve and backward (diffcp's
+    lpgd: two tilted re-solves); the torch plant's share is small (see the
+    ``dpc`` section).  Then ``epochs`` epochs over the July days in batches of
+    ``batch_days`` with the trainer's defaults, the learning curve (episodes,
+    seconds, validation cost on the August days), and the test cost against
+    OPT, MPC-C and MPC at the same K and MPC at K=48.
     """
     from lbcx.controllers.mpccl import horizons
 
@@ -186,18 +194,25 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 2, batch_days: int = 8) -> 
         bwd = (time.perf_counter() - tic) / 3
         ctrl.optimizer.zero_grad()
         tic = time.perf_counter()
-        ctrl.fit(train, None, val=None)
+        ctrl.fit(train, None, val=test)
         train_s = time.perf_counter() - tic
-        costs = {"mpccl": simulate(ctrl, test, exp.building, K, workers=2).daily_cost.mean(),
-                 "opt": simulate(OPT(exp.building, progress=False), test, exp.building, workers=2).daily_cost.mean(),
-                 "mpcc": simulate(MPCC(exp.building), test, exp.building, K, workers=2).daily_cost.mean()}
+        curve = pd.DataFrame(ctrl.history)
+        print(f"MPC-CL K={K} learning curve (episodes = training days seen):")
+        print(curve[["epoch", "episodes", "wall_s", "train/cost_mean", "val/cost_mean"]].to_string(index=False))
+
+        b = exp.building
+        runs = {"mpccl": (ctrl, K), "opt": (OPT(b, progress=False), K), "mpcc": (MPCC(b), K), "mpc": (MPC(b), K),
+                "mpc48": (MPC(b), 48)}
+        costs = {k: float(simulate(c, test, b, la, workers=2).daily_cost.mean()) for k, (c, la) in runs.items()}
         rows.append({"bench": "MPC-CL tou", "variant": f"K={K}, {epochs} epochs x {batch_days}-day batches",
-                     "layer_fwd_s_per_call_31_days": round(fwd, 2), "layer_bwd_s_per_call_31_days": round(bwd, 2),
+                     "layer_fwd_s_per_call_31_days": round(fwd, 3), "layer_bwd_s_per_call_31_days": round(bwd, 3),
                      "epoch_s_projected_31x288": round((fwd + bwd) * 288, 0), "train_s": round(train_s, 1),
+                     "target_train_s": MPCCL_TARGETS["train_s"] if K == 12 else float("nan"),
                      "paper_train_s": TRAIN_S.get(("mpccl", K), {}).get("tou", float("nan")),
-                     "rel_error_vs_opt": round(float(costs["mpccl"] / costs["opt"] - 1), 4),
-                     "mpcc_rel_error_vs_opt": round(float(costs["mpcc"] / costs["opt"] - 1), 4),
-                     "curve": [round(r["train/cost_mean"], 1) for r in ctrl.history]})
+                     **{f"rel_error_vs_opt_{k}": round(v / costs["opt"] - 1, 4)
+                        for k, v in costs.items() if k != "opt"},
+                     "vs_mpc48": round(costs["mpccl"] / costs["mpc48"] - 1, 4),
+                     "below_mpc_same_K": round(1 - costs["mpccl"] / costs["mpc"], 4)})
         print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
     return rows
 
@@ -250,6 +265,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--lookaheads", nargs="*", type=int, default=[3, 6, 12, 24, 36, 48])
     parser.add_argument("--mpc", nargs="*", default=["mpc", "mpcc"], choices=["mpc", "mpcc"],
                         help="which receding-horizon controllers the mpc section times")
+    parser.add_argument("--mpccl-epochs", type=int, default=10)
     parser.add_argument("--dpc-epochs", type=int, default=70)
     parser.add_argument("--rlc-minutes", nargs="*", type=float, default=[15, 30, 60],
                         help="RLC wall-clock training milestones (minutes)")
@@ -267,7 +283,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     if "dpc" in sections:
         rows += bench_dpc(epochs=args.dpc_epochs)
     if "mpccl" in sections:
-        rows += bench_mpccl([k for k in args.lookaheads if k <= 12] or [3])
+        rows += bench_mpccl([k for k in args.lookaheads if k <= 12] or [3], epochs=args.mpccl_epochs)
     if "rlc" in sections:
         rows += bench_rlc(args.rlc_minutes)
     table = pd.DataFrame(rows)

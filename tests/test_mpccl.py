@@ -72,7 +72,8 @@ def test_training_lowers_cost_tracks_and_resumes(tmp_path, monkeypatch):
     curve = client.get_metric_history(first["run_id"], "train/cost_mean")
     assert [m.step for m in curve] == [2, 4, 6]
     assert curve[-1].value < curve[0].value
-    assert len(client.get_metric_history(first["run_id"], "val/cost_mean")) == 3
+    # val_every=2 (default): epochs 0 and 2 (the last) are validated.
+    assert [m.step for m in client.get_metric_history(first["run_id"], "val/cost_mean")] == [2, 6]
     arts = {a.path for a in client.list_artifacts(first["run_id"], "checkpoints")}
     assert {"checkpoints/best.pt", "checkpoints/last.pt"} <= arts
     second = run(compose_config([*TRAIN, "trainer.epochs=4", f"trainer.resume_from={first['run_id']}",

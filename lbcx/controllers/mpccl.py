@@ -12,10 +12,12 @@ cvxpylayers layer choosing each action (all days of a batch in one layer
 call), the exact torch plant stepping, the realised cost accumulated, then
 back-propagation through every solve and the plant -- including the
 linearisation point, which moves with the trajectory -- into ``theta``.
-``tbptt`` (default 48 steps) cuts the day into chunks with an update after
-each: six times more updates per solve, at the price of gradients that stop
-at chunk boundaries (``tbptt: null`` is eq. 11 exactly, one update per batch
-of whole days).  The layer's derivative is diffcp's ``lpgd`` mode (two tilted
+``tbptt`` (default 96 steps, 8 h) cuts the day into chunks with an update
+after each, at a random offset per batch: three times more updates per solve,
+at the price of gradients that stop at chunk boundaries (``tbptt: null`` is
+eq. 11 exactly, one update per batch of whole days).  Chunks must span the
+pre-cooling and the peak hours it pays off in: 1 h and 4 h chunks did not
+learn.  The layer's derivative is diffcp's ``lpgd`` mode (two tilted
 re-solves per call; see :meth:`MPCCL.derivative_args`): its ``lsqr`` default
 disagreed with finite differences by up to 3x on this problem, and ``dense``
 (exact too) costs 25x more.
@@ -45,8 +47,8 @@ from lbcx.scenario import Scenario
 log = logging.getLogger(__name__)
 
 TRAINER_DEFAULTS: dict[str, Any] = {
-    "epochs": 3, "lr": 1.0, "batch_days": 8, "val_every": 1, "checkpoint_every": 1,
-    "resume_from": None, "tbptt": 48, "layer_solver": "Clarabel", "derivative": "lpgd", "lpgd_tau": 1e-2,
+    "epochs": 10, "lr": 0.3, "batch_days": 8, "val_every": 2, "checkpoint_every": 1,
+    "resume_from": None, "tbptt": 96, "layer_solver": "Clarabel", "derivative": "lpgd", "lpgd_tau": 1e-2,
 }
 
 
