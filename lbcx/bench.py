@@ -20,7 +20,7 @@ per day; MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   on August, seconds until validation came within 2% of OPT (target: <= 120 s),
   online time per day.
 * ``mpccl``: MPC-CL layer time per call (forward, backward) for K <= 12, the
-  projected epoch time, a training run (``--mpccl-epochs``, default 10) with its
+  projected epoch time, a training run (``--mpccl-epochs``, default 9) with its
   learning curve, and its test error beside OPT's, MPC-C's and MPC's at the same K
   and MPC's at K=48 (targets, K=12: training <= 1,200 s, within 1% of MPC K=48,
   >= 15% below MPC K=12).
@@ -164,7 +164,7 @@ def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 70,
 MPCCL_TARGETS = {"train_s": 1200.0, "vs_mpc48": 0.01, "below_mpc12": 0.15}
 
 
-def bench_mpccl(lookaheads: list[int], epochs: int = 10, batch_days: int = 8) -> list[dict[str, Any]]:
+def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8) -> list[dict[str, Any]]:
     """MPC-CL on TOU: where a training step's time goes, then a training run per K.
 
     Per layer call (31 days in one batch): forward solve and backward (diffcp's
@@ -265,7 +265,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--lookaheads", nargs="*", type=int, default=[3, 6, 12, 24, 36, 48])
     parser.add_argument("--mpc", nargs="*", default=["mpc", "mpcc"], choices=["mpc", "mpcc"],
                         help="which receding-horizon controllers the mpc section times")
-    parser.add_argument("--mpccl-epochs", type=int, default=10)
+    parser.add_argument("--mpccl-epochs", type=int, default=9)
     parser.add_argument("--dpc-epochs", type=int, default=70)
     parser.add_argument("--rlc-minutes", nargs="*", type=float, default=[15, 30, 60],
                         help="RLC wall-clock training milestones (minutes)")

@@ -47,7 +47,7 @@ from lbcx.scenario import Scenario
 log = logging.getLogger(__name__)
 
 TRAINER_DEFAULTS: dict[str, Any] = {
-    "epochs": 10, "lr": 0.3, "batch_days": 8, "val_every": 2, "checkpoint_every": 1,
+    "epochs": 9, "lr": 0.3, "batch_days": 8, "val_every": 2, "checkpoint_every": 1,
     "resume_from": None, "tbptt": 96, "layer_solver": "Clarabel", "derivative": "lpgd", "lpgd_tau": 1e-2,
 }
 
