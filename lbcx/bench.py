@@ -90,6 +90,8 @@ def bench_sim() -> list[dict[str, Any]]:
 
 
 MPC_TARGETS = {("mpc", 48): 2.0, ("mpc", 12): 0.6, ("mpcc", 48): 1.5}
+#: The receding-horizon controllers the mpc section times, by name.
+RECEDING = {"mpc": MPC, "mpcc": MPCC}
 
 
 def bench_mpc(programs: list[str], days: int, lookaheads: list[int],
@@ -100,9 +102,9 @@ def bench_mpc(programs: list[str], days: int, lookaheads: list[int],
         sc = exp.scenario("test")
         has_limit, nu = sc.limit is not None, float(sc.nu)
         opt_cost = simulate(OPT(exp.building, progress=False), sc, exp.building).daily_cost.mean()
-        for name, cls in ((n, {"mpc": MPC, "mpcc": MPCC}[n]) for n in names):
+        for name in names:
             for K in lookaheads:
-                ctrl = cls(exp.building)
+                ctrl = RECEDING[name](exp.building)
                 tic = time.perf_counter()  # one-off graph build / DPP compile, outside the per-day time
                 if name == "mpc":
                     for warm in (False, True):
@@ -207,7 +209,7 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8) -> 
         rows.append({"bench": "MPC-CL tou", "variant": f"K={K}, {epochs} epochs x {batch_days}-day batches",
                      "layer_fwd_s_per_call_31_days": round(fwd, 3), "layer_bwd_s_per_call_31_days": round(bwd, 3),
                      "epoch_s_projected_31x288": round((fwd + bwd) * 288, 0), "train_s": round(train_s, 1),
-                     "target_train_s": MPCCL_TARGETS["train_s"] if K == 12 else float("nan"),
+                     **{f"target_{k}": v if K == 12 else float("nan") for k, v in MPCCL_TARGETS.items()},
                      "paper_train_s": TRAIN_S.get(("mpccl", K), {}).get("tou", float("nan")),
                      **{f"rel_error_vs_opt_{k}": round(v / costs["opt"] - 1, 4)
                         for k, v in costs.items() if k != "opt"},
@@ -263,7 +265,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--days", type=int, default=3, help="test days per program")
     parser.add_argument("--programs", nargs="*", default=["tou", "rtp", "pc"])
     parser.add_argument("--lookaheads", nargs="*", type=int, default=[3, 6, 12, 24, 36, 48])
-    parser.add_argument("--mpc", nargs="*", default=["mpc", "mpcc"], choices=["mpc", "mpcc"],
+    parser.add_argument("--mpc", nargs="*", default=list(RECEDING), choices=list(RECEDING),
                         help="which receding-horizon controllers the mpc section times")
     parser.add_argument("--mpccl-epochs", type=int, default=9)
     parser.add_argument("--dpc-epochs", type=int, default=70)

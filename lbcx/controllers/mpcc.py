@@ -60,16 +60,18 @@ class ConvexProblem:
 
 
 def projection_ops() -> tuple[Ops, list[cp.Constraint]]:
-    """cvxpy ops whose squared distances use a bounded variable, and the list of its bounds.
+    """cvxpy ops whose squared distances use one violation variable, and the list of its constraints.
 
-    ``dist(v, [lo, hi])^2 = min_{lo <= y <= hi} (v - y)^2`` (the same exact
-    reformulation as OPT's, :func:`lbcx.controllers.opt.projection_ops`).  cvxpy
-    writes ``max(., 0)^2`` as two epigraph variables and four inequalities per
-    entry; this form needs one variable and two bounds, so the conic problem is a
-    fifth smaller, and Clarabel needs fewer iterations (K=48 TOU, 3 days: 13.2
-    against 17.3 mean, same costs to 1e-5).  Only for affine ``v`` (the zone
-    temperatures): ``(v - y)^2`` of a convex ``v`` (the PC penalty's power, with
-    the fan's cube) is not DCP, and those keep ``max(v - hi, 0)^2``.
+    ``dist(v, [lo, hi])^2 = min_{lo <= v - z <= hi} z^2``: the violation ``z`` is
+    ``v`` minus its projection on the interval (OPT's exact reformulation,
+    :func:`lbcx.controllers.opt.projection_ops`, written with ``z = v - y``).  cvxpy
+    writes ``max(., 0)^2`` with two epigraph variables, four inequalities and an
+    equality per entry; this form needs one variable and two inequalities, so the
+    K=48 conic problem shrinks from 1445 variables and 2501 rows to 965 and 1781,
+    and Clarabel needs fewer iterations (TOU K=48, 3 days: 13.2 against 17.3 mean,
+    same costs to 1e-5).  Only for affine ``v`` (the zone temperatures): the square
+    of a convex ``v`` (the PC penalty's power, with the fan's cube) is not DCP, and
+    those keep ``max(v - hi, 0)^2``.
     """
     cons: list[cp.Constraint] = []
     plain = get_ops("cvxpy")
@@ -159,8 +161,9 @@ class MPCC(RecedingHorizon):
 
 #: Clarabel settings under the user's ``solver_options``.  Iterative refinement of each KKT solve
 #: (on by default) took half of Clarabel's time here for no change in the iterations or the optimum
-#: (K=48: 15 iterations either way, objective equal to 1e-9); presolve has nothing to remove in
-#: this problem (no free rows) but costs its check on every update.  Measured: 6.8 -> 2.8 s per day.
+#: (K=48: 15 iterations either way, objective equal to 1e-9); presolve off was about 10% faster
+#: again, same iterations and costs.  TOU K=48, 3 days, with :func:`projection_ops`: 6.8 s per day
+#: before both changes and the smaller form, 2.8 s after (refinement off alone: 4.0-4.7 s).
 CLARABEL_DEFAULTS: dict[str, Any] = {"iterative_refinement_enable": False, "presolve_enable": False}
 
 

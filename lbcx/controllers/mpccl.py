@@ -205,6 +205,7 @@ class MPCCL(MPCC):
         total = torch.zeros(x.shape[0], dtype=torch.float64)
         chunk = torch.zeros_like(total)
         tbptt = self.cfg["tbptt"]
+        args = self.derivative_args() if torch.is_grad_enabled() else {}
         for t in range(h.w.shape[1]):
             T = phy.temps(b, x, ops)
             F, G, c, g, hh = phy.linear_coefficients(b, u_prev, T, h.hw[t], ops)
@@ -212,7 +213,6 @@ class MPCCL(MPCC):
                     "hi": h.hhi[t], "lbu": h.lbu[t], "ubu": h.ubu[t], "theta": self.theta[h.j[t]],
                     "limit": None if h.hlimit is None else h.hlimit[t],
                     "q": torch.nn.functional.softplus(self.q_raw[h.j[t]])}
-            args = self.derivative_args() if torch.is_grad_enabled() else {}
             (U,) = layer(*[vals[n] for n in names], solver_args=args)
             u = torch.maximum(torch.minimum(U[:, 0], ub), lb)
             limit = None if h.limit is None else h.limit[:, t]
