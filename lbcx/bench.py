@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -40,7 +41,7 @@ import pandas as pd
 from lbcx.app import build, compose_config
 from lbcx.controllers.constant import Constant
 from lbcx.controllers.mpc import MPC
-from lbcx.controllers.mpcc import MPCC, build_convex_problem
+from lbcx.controllers.mpcc import MPCC
 from lbcx.controllers.opt import OPT, build_day_problem
 from lbcx.paper import TRAIN_S, paper_test_s
 from lbcx.simulate import simulate
@@ -90,8 +91,10 @@ def bench_sim() -> list[dict[str, Any]]:
 
 
 MPC_TARGETS = {("mpc", 48): 2.0, ("mpc", 12): 0.6, ("mpcc", 48): 1.5}
-#: The receding-horizon controllers the mpc section times, by name.
-RECEDING = {"mpc": MPC, "mpcc": MPCC}
+#: The receding-horizon controllers the mpc section times, by name: (the paper's name, a factory).
+#: ``mpc-ipopt`` is MPC with its IPOPT solver instead of FATROP, for comparison.
+RECEDING: dict[str, tuple[str, Any]] = {"mpc": ("mpc", MPC), "mpc-ipopt": ("mpc", partial(MPC, solver="ipopt")),
+                                        "mpcc": ("mpcc", MPCC)}
 
 
 def bench_mpc(programs: list[str], days: int, lookaheads: list[int],
@@ -104,20 +107,17 @@ def bench_mpc(programs: list[str], days: int, lookaheads: list[int],
         opt_cost = simulate(OPT(exp.building, progress=False), sc, exp.building).daily_cost.mean()
         for name in names:
             for K in lookaheads:
-                ctrl = RECEDING[name](exp.building)
+                paper_name, factory = RECEDING[name]
+                ctrl = factory(exp.building)
                 tic = time.perf_counter()  # one-off graph build / DPP compile, outside the per-day time
-                if name == "mpc":
-                    for warm in (False, True):
-                        ctrl.problem(K, has_limit, nu, warm)
-                else:
-                    build_convex_problem(exp.building, K, has_limit, nu).problem.get_problem_data("CLARABEL")
+                ctrl.prepare(K, has_limit, nu)
                 build_s = time.perf_counter() - tic
                 r = simulate(ctrl, sc, exp.building, lookahead=K)
                 st = pd.DataFrame(ctrl.stats)
                 per_day = r.controller_time_s / sc.n_days
                 rows.append({
                     "bench": f"{name.upper()} {prog}", "variant": f"K={K}", "s_per_day": round(per_day, 3),
-                    "paper_s_per_day": paper_test_s(name, K, prog),
+                    "paper_s_per_day": paper_test_s(paper_name, K, prog),
                     "target_s": MPC_TARGETS.get((name, K), float("nan")),
                     "solve_ms_median": round(1e3 * st["solve_s"].median(), 2),
                     "solve_ms_p95": round(1e3 * st["solve_s"].quantile(0.95), 2),
@@ -265,7 +265,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--days", type=int, default=3, help="test days per program")
     parser.add_argument("--programs", nargs="*", default=["tou", "rtp", "pc"])
     parser.add_argument("--lookaheads", nargs="*", type=int, default=[3, 6, 12, 24, 36, 48])
-    parser.add_argument("--mpc", nargs="*", default=list(RECEDING), choices=list(RECEDING),
+    parser.add_argument("--mpc", nargs="*", default=["mpc", "mpcc"], choices=list(RECEDING),
                         help="which receding-horizon controllers the mpc section times")
     parser.add_argument("--mpccl-epochs", type=int, default=9)
     parser.add_argument("--dpc-epochs", type=int, default=70)

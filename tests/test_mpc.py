@@ -40,6 +40,31 @@ def test_full_horizon_mpc_solve_is_opt(short_tou, building):
     assert mpc.failures == 0
 
 
+def test_fatrop_and_ipopt_agree_and_a_failed_fatrop_solve_is_retried(tou_day, building):
+    """The two MPC solvers plan the same NLP: same closed-loop cost (0.5%), both without failures.  With
+    FATROP stopped at its first iterate, IPOPT re-solves each step: no failure, the same cost again."""
+    day = tou_day.subset([0])
+    fat, ipo, retry = MPC(building), MPC(building, solver="ipopt"), MPC(building, fatrop={"max_iter": 0})
+    costs = [simulate(c, day, building, lookahead=12).daily_cost[0] for c in (fat, ipo, retry)]
+    assert fat.failures == ipo.failures == retry.failures == 0
+    assert not any(s.get("retried") for s in fat.stats)
+    assert sum(bool(s.get("retried")) for s in retry.stats) > day.n_steps // 2
+    assert np.allclose(costs, costs[1], rtol=5e-3)
+
+
+def test_fatrop_day_plans_do_not_depend_on_the_batch(tou_day, building):
+    """FATROP keeps state between calls; each day has its own solver, so a day planned alone or beside
+    another (another call order, another worker split) gets the very same closed loop."""
+    both = simulate(MPC(building), tou_day, building, lookahead=12)
+    alone = simulate(MPC(building), tou_day.subset([1]), building, lookahead=12)
+    assert np.array_equal(both.u[1], alone.u[0]) and both.daily_cost[1] == alone.daily_cost[0]
+
+
+def test_mpc_rejects_an_unknown_solver(building):
+    with pytest.raises(ValueError, match=r"controller\.solver='qp'"):
+        MPC(building, solver="qp")
+
+
 def test_mpc_improves_with_lookahead_and_mpcc_beats_rbc(tou_day, building):
     costs = {}
     for K in (3, 12, 48):
@@ -136,9 +161,9 @@ def test_end_to_end_through_the_app(controller, tmp_path, monkeypatch):
 
 
 def test_mpc_survives_failing_every_solve(short_tou, building):
-    """No solve converges (max_iter 0): every step is counted and falls back to minimum power, no crash
-    (a fallback plan has no multipliers, so the next solve starts cold from its actions)."""
-    ctrl = MPC(building, horizon=4, ipopt={"max_iter": 0})
+    """No solve converges (IPOPT, max_iter 0): every step is counted and falls back to minimum power, no
+    crash (a fallback plan has no multipliers, so the next solve starts cold from its actions)."""
+    ctrl = MPC(building, horizon=4, solver="ipopt", ipopt={"max_iter": 0})
     r = simulate(ctrl, short_tou.subset([0]), building, lookahead=4)
     assert ctrl.failures == short_tou.n_steps
     assert np.allclose(r.u[0], building.u_min_power)

@@ -1,11 +1,22 @@
 """MPC: receding-horizon control on the exact nonconvex model (paper section 3.2, eq. 7).
 
 At every step, solve the K-step problem with the bilinear plant and the exact
-cost (CasADi + IPOPT), apply the first action, re-plan at the next step.  No
-terminal cost.  The K-step problem is OPT's parametric multiple-shooting NLP
-(:func:`lbcx.controllers.opt.build_day_problem` with ``n_steps = K``): built
-once per K and reused for every step and day; every solve is warm-started
-from the previous plan shifted by one step, primal and dual.
+cost (CasADi), apply the first action, re-plan at the next step.  No terminal
+cost.  Two solvers, one NLP (the stage functions of
+:func:`lbcx.controllers.opt.stage_functions`), built once per K and reused
+for every step and day, warm-started from the previous plan shifted by one step:
+
+* ``fatrop`` (default): FATROP, an interior-point method that exploits the
+  optimal-control structure (a Riccati recursion over the stages instead of
+  a sparse factorisation of the whole KKT matrix).  The variables are in
+  stage order ``x_0, u_0, x_1, ..., x_K`` (:func:`build_stage_problem`);
+  warm starts are primal only.  The first solve of a day (nothing to start
+  from) is IPOPT's, and so is the retry of a failed FATROP solve.  FATROP
+  keeps state between calls, so every day gets its own solver: a day's plan
+  never depends on the other days of the batch, their order or the workers.
+* ``ipopt``: OPT's multiple-shooting NLP
+  (:func:`lbcx.controllers.opt.build_day_problem` with ``n_steps = K``),
+  warm-started primal and dual.
 
 Like every causal controller it plans on what the observation shows: for RTP
 the day-ahead price, not the price it is charged.
@@ -14,12 +25,23 @@ the day-ahead price, not the price it is charged.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
-from lbcx.controllers.opt import DEFAULT_IPOPT, DayProblem, build_day_problem, rollout_states
+from lbcx.building.physics import N_ACTIONS, N_ZONES, Building
+from lbcx.controllers.opt import (
+    DEFAULT_IPOPT,
+    DayProblem,
+    build_day_problem,
+    nlp_params,
+    rollout_states,
+    stage_functions,
+)
 from lbcx.controllers.receding import Plan, RecedingHorizon, Window
+from lbcx.scenario import Scenario
 
 #: IPOPT for many small warm-started solves: looser tolerances than OPT's day problem
 #: (the plan is re-solved five minutes later), monotone barrier from a small mu.
@@ -45,9 +67,129 @@ WARM_IPOPT: dict[str, Any] = {
 }
 
 
+#: FATROP solves from the shifted previous plan (the first solve of a day, with no plan to shift,
+#: is IPOPT's): start the barrier small and keep the iterate close to the nearly optimal guess.
+#: TOU K=12, 2 days: 4.9 iterations per solve (mu_init 1e-2: 6.7); PC K=48: 9.5 (mu_init 1e-2:
+#: 26.6, with solves up to 328 iterations).
+FATROP_OPTS: dict[str, Any] = {"tol": 1e-6, "print_level": 0, "mu_init": 1e-6, "bound_push": 1e-8}
+
+
+@dataclass(frozen=True)
+class StageProblem:
+    """The K-step NLP in the stage order a structure-exploiting solver reads.
+
+    Decision vector ``z = [x_0, u_0, y_0, x_1, ..., u_{K-1}, y_{K-1}, x_K]``:
+    states, actions and (smooth form only) the stage's ``n_aux`` aux points;
+    constraints ``[x_0 - x0, x_1 - f(x_0, u_0), ..., x_K - f(x_{K-1}, u_{K-1})]``,
+    all equalities; parameters as every NLP here (:func:`lbcx.controllers.opt.nlp_params`).
+    """
+
+    nlp: dict[str, ca.SX]
+    opts: dict[str, Any]
+    K: int
+    has_limit: bool
+    n_aux: int
+    aux_bounds: ca.Function  # (P, LO, HI, LIM) [1, K] each -> lower, upper [n_aux, K]
+    aux_values: ca.Function  # (X_prev, U, W) [., K] -> the projected quantities [n_aux, K]
+
+    def new_solver(self) -> ca.Function:
+        """A FATROP solver with its own memory.
+
+        FATROP carries state from one call to the next (measured: the same
+        problem took 2 or 5 iterations depending on the call before it), so a
+        solver shared across days would make a day's plan depend on the other
+        days in the batch and on their order.  MPC gives each day its own.
+        """
+        return ca.nlpsol(f"mpc_{self.K}", "fatrop", self.nlp, self.opts)
+
+    def params(self, win: Window) -> np.ndarray:
+        return nlp_params(self.has_limit, win.x0, win.w, win.price, win.lo, win.hi, win.limit)
+
+    def aux_box(self, win: Window) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds ``[K, n_aux]`` of the aux points (empty in the kinked form)."""
+        if not self.n_aux:
+            return np.zeros((self.K, 0)), np.zeros((self.K, 0))
+        lim = np.zeros(self.K) if win.limit is None else win.limit
+        lb, ub = self.aux_bounds(*(np.asarray(a, dtype=float).reshape(1, -1) for a in (win.price, win.lo, win.hi, lim)))
+        return lb.full().T, ub.full().T
+
+    def aux_guess(self, win: Window, u: np.ndarray, x_next: np.ndarray,
+                  box: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """The optimal aux points ``[K, n_aux]`` for given actions and states: their projections."""
+        if not self.n_aux:
+            return np.zeros((self.K, 0))
+        x_prev = np.vstack([win.x0, x_next[:-1]])
+        return np.clip(self.aux_values(x_prev.T, u.T, win.w.T).full().T, *box)
+
+    def pack(self, x0: np.ndarray, u: np.ndarray, y: np.ndarray, x_next: np.ndarray) -> np.ndarray:
+        """``z`` from ``x_0 [5]``, actions ``[K, 6]``, aux points ``[K, n_aux]`` and ``x_1..x_K [K, 5]``."""
+        return np.concatenate([x0, np.hstack([u, y, x_next]).ravel()])
+
+    def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Actions ``[K, 6]``, aux points ``[K, n_aux]`` and states ``x_1..x_K`` ``[K, 5]`` from ``z``."""
+        a = N_ACTIONS + self.n_aux
+        body = np.asarray(z).ravel()[N_ZONES:].reshape(self.K, a + N_ZONES)
+        return body[:, :N_ACTIONS], body[:, N_ACTIONS:a], body[:, a:]
+
+    def bounds(self, lbu: np.ndarray, ubu: np.ndarray,
+               box: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """The action box ``[K, 6]`` and aux intervals on every stage; states free (``x_0`` by its equality)."""
+        free = np.full((self.K, N_ZONES), np.inf)
+        return (np.concatenate([-free[0], np.hstack([lbu, box[0], -free]).ravel()]),
+                np.concatenate([free[0], np.hstack([ubu, box[1], free]).ravel()]))
+
+
+@lru_cache(maxsize=32)
+def build_stage_problem(building: Building, K: int, has_limit: bool, nu: float, smooth: bool = False,
+                        fatrop: tuple[tuple[str, Any], ...] = ()) -> StageProblem:
+    """Build (once per K and options, cached) the stage-ordered K-step NLP with FATROP.
+
+    ``structure_detection: auto`` reads the stages off the sparsity of the
+    constraint Jacobian; every constraint is an equality.  ``smooth``: the aux
+    points of :func:`lbcx.controllers.opt.projection_ops` ride with each stage's actions.
+    """
+    f = stage_functions(building, has_limit, nu, smooth)
+    X = [ca.SX.sym(f"x{k}", N_ZONES) for k in range(K + 1)]
+    U = [ca.SX.sym(f"u{k}", N_ACTIONS) for k in range(K)]
+    Y = [ca.SX.sym(f"y{k}", f.n_aux) for k in range(K)]
+    x0, W = ca.SX.sym("x0", N_ZONES), ca.SX.sym("W", 6, K)
+    P, LO, HI, LIM = (ca.SX.sym(name, 1, K) for name in ("P", "LO", "HI", "LIM"))
+    z, g, J = [X[0]], [X[0] - x0], 0
+    for k in range(K):
+        z += [U[k], Y[k], X[k + 1]]
+        g.append(X[k + 1] - f.step(X[k], U[k], W[:, k]))
+        J += f.cost(X[k], U[k], W[:, k], P[k], LO[k], HI[k], LIM[k] if has_limit else 0.0, Y[k])
+    p = [x0, ca.vec(W), ca.vec(P), ca.vec(LO), ca.vec(HI)] + ([ca.vec(LIM)] if has_limit else [])
+    gg = ca.vertcat(*g)
+    opts = {"structure_detection": "auto", "equality": [True] * gg.shape[0], "print_time": False,
+            "record_time": True, "fatrop": {**FATROP_OPTS, **dict(fatrop)}}
+    return StageProblem(nlp={"x": ca.vertcat(*z), "p": ca.vertcat(*p), "f": J, "g": gg}, opts=opts, K=K,
+                        has_limit=has_limit, n_aux=f.n_aux, aux_bounds=f.aux_bounds.map(K),
+                        aux_values=f.aux_values.map(K))
+
+
+def solve_stage(prob: StageProblem, solver: ca.Function, win: Window, building: Building,
+                warm: Plan) -> tuple[Plan | None, dict[str, Any]]:
+    """One FATROP solve of ``win`` (``solver``: one of ``prob.new_solver()``) from the shifted plan ``warm``."""
+    lbu, ubu = win.action_bounds(building)
+    u0, x0 = np.clip(warm.u, lbu, ubu), warm.x
+    box = prob.aux_box(win)
+    lbx, ubx = prob.bounds(lbu, ubu, box)
+    z0 = prob.pack(win.x0, u0, prob.aux_guess(win, u0, x0, box), x0)
+    sol = solver(x0=z0, p=prob.params(win), lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+    st = solver.stats()
+    info = {"success": bool(st["success"]), "status": str(st["return_status"]),
+            "iterations": int(st["iter_count"]), "objective": float(sol["f"]),
+            "solver_s": float(st.get("t_wall_total", float("nan")))}
+    if not st["success"]:
+        return None, info
+    u, _, x = prob.unpack(sol["x"].full())
+    return Plan(np.clip(u, lbu, ubu), x), info
+
+
 @dataclass
 class MPC(RecedingHorizon):
-    """Nonconvex MPC with CasADi + IPOPT, warm-started.
+    """Nonconvex MPC with CasADi (FATROP or IPOPT), warm-started.
 
     One solve per day and step.  Stacking all days' horizons of a step into one
     NLP (to pay IPOPT's fixed cost per call once) was tried and was 2-3x
@@ -55,19 +197,51 @@ class MPC(RecedingHorizon):
     for the slowest (mean iterations 28 instead of 8.6, TOU K=48, measured).
     """
 
+    solver: str = "fatrop"
     ipopt: dict[str, Any] = field(default_factory=dict)
+    fatrop: dict[str, Any] = field(default_factory=dict)
     warm_start: bool = True
     #: Aux-variable form of the comfort and PC terms (see build_day_problem); off: measured slower here.
     smooth: bool = False
     name: str = "mpc"
 
+    def __post_init__(self) -> None:
+        if self.solver not in ("fatrop", "ipopt"):
+            raise ValueError(f"controller.solver={self.solver!r}: expected fatrop or ipopt")
+
     def _opts(self, warm: bool) -> tuple[tuple[str, Any], ...]:
         return tuple(sorted({**MPC_IPOPT, **(WARM_IPOPT if warm else {}), **self.ipopt}.items()))
+
+    def prepare(self, K: int, has_limit: bool, nu: float) -> None:
+        for warm in (False, True):  # IPOPT's (with FATROP: the first solve of a day, and the retries)
+            self.problem(K, has_limit, nu, warm)
+        if self.solver == "fatrop":  # the graph and its derivatives; each day's solver is built at its first use
+            self.stage_problem(K, has_limit, nu).new_solver()
+
+    def stage_problem(self, K: int, has_limit: bool, nu: float) -> StageProblem:
+        return build_stage_problem(self.building, K, has_limit, nu, self.smooth, tuple(sorted(self.fatrop.items())))
 
     def problem(self, K: int, has_limit: bool, nu: float, warm: bool) -> DayProblem:
         return build_day_problem(self.building, K, has_limit, nu, self._opts(warm), smooth=self.smooth)
 
+    def reset(self, scenario: Scenario) -> None:
+        super().reset(scenario)
+        self._day_solvers: dict[tuple[int, int, bool], ca.Function] = {}  # FATROP, one per day (and K)
+
     def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
+        if self.solver == "fatrop" and warm is not None:
+            prob = self.stage_problem(win.K, win.limit is not None, self._nu)
+            key = (win.day, win.K, win.limit is not None)
+            if key not in self._day_solvers:
+                self._day_solvers[key] = prob.new_solver()
+            start = warm if self.warm_start else self.idle_plan(win.K)
+            plan, info = solve_stage(prob, self._day_solvers[key], win, self.building, start)
+            if plan is None:
+                # IPOPT, cold from the shifted plan's actions, before the caller's fallback.
+                plan, cold = self._solve(win, None, guess=warm.u)
+                info = {**cold, "retried": True, "iterations": info["iterations"] + cold["iterations"]}
+            return plan, info
+        # IPOPT, and FATROP's first solve of a day (no plan to start from): cold from minimum power.
         # A fallback plan (after a failed solve) has actions but no multipliers: start cold from its actions.
         use_warm = self.warm_start and warm is not None and "lam_u" in warm.extra
         plan, info = self._solve(win, warm if use_warm else None, guess=None if warm is None else warm.u)

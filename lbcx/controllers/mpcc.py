@@ -150,8 +150,14 @@ class MPCC(RecedingHorizon):
     solver_options: dict[str, Any] = field(default_factory=dict)
     name: str = "mpcc"
 
+    #: The terminal-cost form of the planned problem (MPC-CL sets one).
+    terminal_form = None
+
+    def prepare(self, K: int, has_limit: bool, nu: float) -> None:
+        build_convex_problem(self.building, K, has_limit, nu, self.terminal_form).problem.get_problem_data(self.solver)
+
     def convex_problem(self, win: Window) -> ConvexProblem:
-        return build_convex_problem(self.building, win.K, win.limit is not None, self._nu)
+        return build_convex_problem(self.building, win.K, win.limit is not None, self._nu, self.terminal_form)
 
     def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
         cvx = self.convex_problem(win)

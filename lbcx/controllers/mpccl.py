@@ -40,7 +40,7 @@ from lbcx import training
 from lbcx.building import physics as phy
 from lbcx.building.backends import get_ops
 from lbcx.building.physics import N_ZONES
-from lbcx.controllers.mpcc import MPCC, ConvexProblem, build_convex_problem, solve_convex
+from lbcx.controllers.mpcc import MPCC, build_convex_problem, solve_convex
 from lbcx.controllers.receding import Plan, Window, padded, window
 from lbcx.scenario import Scenario
 
@@ -147,8 +147,9 @@ class MPCCL(MPCC):
         self._layers: dict[tuple, Any] = {}
 
     # --- the planner, as MPC-C with the terminal cost of the horizon's end window
-    def convex_problem(self, win: Window) -> ConvexProblem:
-        return build_convex_problem(self.building, win.K, win.limit is not None, self._nu, terminal=self.form)
+    @property
+    def terminal_form(self) -> str:  # type: ignore[override]
+        return self.form
 
     def terminal(self, j: int) -> tuple[np.ndarray, np.ndarray | None]:
         theta = self.theta[j].detach().numpy()

@@ -61,6 +61,15 @@ def initial_guess(building: Building, kind: str, n_steps: int) -> np.ndarray:
     return np.tile(np.clip(guesses[kind], lb, ub), (n_steps, 1))
 
 
+def nlp_params(has_limit: bool, x0: np.ndarray, w: np.ndarray, price: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+               limit: np.ndarray | None) -> np.ndarray:
+    """The parameter vector of every N-stage NLP here: ``[x0, vec(W), P, LO, HI(, LIM)]`` (``w`` is ``[N, 6]``)."""
+    parts = [x0, w.T.ravel(order="F"), price, lo, hi]
+    if has_limit:
+        parts.append(limit)
+    return np.concatenate([np.asarray(p, dtype=float).ravel(order="F") for p in parts])
+
+
 @dataclass(frozen=True)
 class DayProblem:
     """A parametric day-long NLP and the bookkeeping to fill and read it.
@@ -79,10 +88,7 @@ class DayProblem:
 
     def params(self, x0: np.ndarray, w: np.ndarray, price: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                limit: np.ndarray | None) -> np.ndarray:
-        parts = [x0, w.T.ravel(order="F"), price, lo, hi]
-        if self.has_limit:
-            parts.append(limit)
-        return np.concatenate([np.asarray(p, dtype=float).ravel(order="F") for p in parts])
+        return nlp_params(self.has_limit, x0, w, price, lo, hi, limit)
 
     def pack(self, u: np.ndarray, x_next: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Decision vector from actions ``[N, 6]``, states ``x_1..x_N`` ``[N, 5]`` and aux points ``[N, n_aux]``."""
@@ -146,6 +152,44 @@ def projection_ops() -> tuple[Ops, list[tuple[ca.SX, ca.SX, ca.SX, ca.SX]]]:
     return replace(get_ops("casadi"), sqdist=sqdist), records
 
 
+@dataclass(frozen=True)
+class StageFunctions:
+    """One stage of every CasADi NLP here, as functions of a stage's symbols.
+
+    ``step (x, u, w) -> x+`` and ``cost (x, u, w, price, lo, hi, limit, y) ->
+    stage cost`` are the physics module's one definition on CasADi symbols;
+    OPT's day NLP and MPC's horizons (in either variable order) map them over
+    their stages.  With ``n_aux`` > 0 (the smooth form, :func:`projection_ops`)
+    ``aux_bounds (price, lo, hi, limit) -> lower, upper`` bound the stage's aux
+    points ``y`` and ``aux_values (x, u, w)`` gives the quantities they project.
+    """
+
+    step: ca.Function
+    cost: ca.Function
+    aux_bounds: ca.Function
+    aux_values: ca.Function
+    n_aux: int
+
+
+def stage_functions(building: Building, has_limit: bool, nu: float, smooth: bool) -> StageFunctions:
+    """The stage's functions; ``smooth``: comfort and PC terms by aux points, else ``max(., 0)^2``."""
+    xs, us, ws = ca.SX.sym("x", N_ZONES), ca.SX.sym("u", N_ACTIONS), ca.SX.sym("w", 6)
+    pr, lo, hi, lim = (ca.SX.sym(n) for n in ("price", "lo", "hi", "limit"))
+    ops, aux = projection_ops() if smooth else (get_ops("casadi"), [])
+    cost = phy.stage_cost(building, xs, us, ws, pr, lo, hi, lim if has_limit else None, nu, ops)
+
+    def stack(i: int) -> ca.SX:
+        return ca.vertcat(*[r[i] for r in aux]) if aux else ca.SX(0, 1)
+
+    ys = stack(0)
+    return StageFunctions(
+        step=ca.Function("step", [xs, us, ws], [phy.step(building, xs, us, ws, get_ops("casadi"))]),
+        cost=ca.Function("cost", [xs, us, ws, pr, lo, hi, lim, ys], [cost]),
+        aux_bounds=ca.Function("aux_bounds", [pr, lo, hi, lim], [stack(2), stack(3)]),
+        aux_values=ca.Function("aux_values", [xs, us, ws], [stack(1)]),
+        n_aux=ys.shape[0])
+
+
 @lru_cache(maxsize=16)
 def build_day_problem(building: Building, n_steps: int, has_limit: bool, nu: float,
                       ipopt: tuple[tuple[str, Any], ...] = (), smooth: bool = True) -> DayProblem:
@@ -155,21 +199,8 @@ def build_day_problem(building: Building, n_steps: int, has_limit: bool, nu: flo
     (:func:`projection_ops`) rather than ``max(., 0)^2``.  Same optimum; fewer
     iterations for OPT's cold day solves, more for MPC's warm-started short ones.
     """
-    xs, us, ws = ca.SX.sym("x", N_ZONES), ca.SX.sym("u", N_ACTIONS), ca.SX.sym("w", 6)
-    pr, lo, hi, lim = (ca.SX.sym(n) for n in ("price", "lo", "hi", "limit"))
-    f_step = ca.Function("step", [xs, us, ws], [phy.step(building, xs, us, ws, get_ops("casadi"))])
-    ops, aux = projection_ops() if smooth else (get_ops("casadi"), [])
-    cost = phy.stage_cost(building, xs, us, ws, pr, lo, hi, lim if has_limit else None, nu, ops)
-    ys = ca.vertcat(*[r[0] for r in aux]) if aux else ca.SX(0, 1)
-    f_cost = ca.Function("cost", [xs, us, ws, pr, lo, hi, lim, ys], [cost])
-    n, n_aux = n_steps, ys.shape[0]
-
-    def stack(i: int) -> ca.SX:
-        return ca.vertcat(*[r[i] for r in aux]) if aux else ca.SX(0, 1)
-
-    aux_bounds = ca.Function("aux_bounds", [pr, lo, hi, lim], [stack(2), stack(3)]).map(n)
-    aux_values = ca.Function("aux_values", [xs, us, ws], [stack(1)]).map(n)
-
+    f = stage_functions(building, has_limit, nu, smooth)
+    n, n_aux = n_steps, f.n_aux
     U = ca.SX.sym("U", N_ACTIONS, n)
     X = ca.SX.sym("X", N_ZONES, n)  # X[:, k] is x_{k+1}
     Y = ca.SX.sym("Y", n_aux, n)
@@ -177,14 +208,14 @@ def build_day_problem(building: Building, n_steps: int, has_limit: bool, nu: flo
     W = ca.SX.sym("W", 6, n)
     P, LO, HI, LIM = (ca.SX.sym(name, 1, n) for name in ("P", "LO", "HI", "LIM"))
     X_prev = ca.horzcat(x0, X[:, : n - 1])
-    g = X - f_step.map(n)(X_prev, U, W)
-    J = ca.sum2(f_cost.map(n)(X_prev, U, W, P, LO, HI, LIM if has_limit else ca.DM.zeros(1, n), Y))
+    g = X - f.step.map(n)(X_prev, U, W)
+    J = ca.sum2(f.cost.map(n)(X_prev, U, W, P, LO, HI, LIM if has_limit else ca.DM.zeros(1, n), Y))
     p = [x0, ca.vec(W), ca.vec(P), ca.vec(LO), ca.vec(HI)] + ([ca.vec(LIM)] if has_limit else [])
     z = ca.vertcat(ca.vec(U), ca.vec(X), ca.vec(Y))
     opts = {"ipopt": {**DEFAULT_IPOPT, **dict(ipopt)}, "print_time": False, "record_time": True}
     solver = ca.nlpsol("opt_day", "ipopt", {"x": z, "p": ca.vertcat(*p), "f": J, "g": ca.vec(g)}, opts)
     return DayProblem(solver=solver, n_steps=n, has_limit=has_limit, n_aux=n_aux,
-                      aux_bounds=aux_bounds, aux_values=aux_values)
+                      aux_bounds=f.aux_bounds.map(n), aux_values=f.aux_values.map(n))
 
 
 def rollout_states(building: Building, x0: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:

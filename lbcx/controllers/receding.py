@@ -46,6 +46,7 @@ class Window:
     limit: np.ndarray | None  # [K]
     n_valid: int  # stages inside the day; the rest are padding
     hour: float = 0.0  # time of day of the first stage (h)
+    day: int = 0  # the day's index in the scenario's batch (solvers that keep per-day state)
 
     @property
     def K(self) -> int:
@@ -79,7 +80,7 @@ def window(obs: Observation, d: int, K: int, p: dict[str, np.ndarray | None] | N
     """Day ``d``'s horizon of ``K`` stages from the observation (``p``: :func:`padded`, if at hand)."""
     p = padded(obs, K) if p is None else p
     return Window(obs.x[d], obs.T[d], obs.u_prev[d], p["w"][d], p["price"][d], p["lo"], p["hi"],
-                  None if p["limit"] is None else p["limit"][d], obs.horizon, obs.hour)
+                  None if p["limit"] is None else p["limit"][d], obs.horizon, obs.hour, d)
 
 
 @dataclass
@@ -115,6 +116,10 @@ class RecedingHorizon:
     def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
         """Plan over ``win`` from the shifted previous plan ``warm``; ``(None, info)`` on failure."""
         raise NotImplementedError
+
+    def prepare(self, K: int, has_limit: bool, nu: float) -> None:
+        """Build the K-step problem(s) now (done lazily by the first solve otherwise): a one-off cost
+        that benchmarks keep apart from the per-step time."""
 
     def reset(self, scenario: Scenario) -> None:
         self.stats = []
