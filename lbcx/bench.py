@@ -220,9 +220,10 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8) -> 
 
 
 #: The RLC benchmark's PPO settings: lr 3e-4 (15 min, TOU K=3: +51% vs OPT; 1e-3: +139%;
-#: the paper's 5e-5 before reward scaling: +107%), sampling in one env runner beside the learner.
-#: Measured Dec 2026: +56% at 15 min, +49% at 30 min, +24.8% at 60 min (target 10%).
-RLC_BENCH = ("trainer.lr=3e-4",)
+#: the paper's 5e-5 before reward scaling: +107%), two env runners of 8 environments each beside the
+#: learner (1.8 s per 4032-step iteration).  Measured Dec 2026 with one runner of one environment
+#: (6.9 s per iteration): +56% at 15 min, +49% at 30 min, +24.8% at 60 min (target 10%).
+RLC_BENCH = ("trainer.lr=3e-4", "trainer.num_env_runners=2", "trainer.num_envs_per_env_runner=8")
 
 
 def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3) -> list[dict[str, Any]]:
@@ -230,7 +231,7 @@ def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3) -> list[di
     from lbcx.envs import SmallOfficeEnv
 
     exp = build(compose_config([f"program={program}", f"lookahead={K}", "progress=false", "controller=rlc",
-                                "trainer.iterations=null", "trainer.num_env_runners=1", *RLC_BENCH]))
+                                "trainer.iterations=null", *RLC_BENCH]))
     train, test = exp.scenario("train"), exp.scenario("test")
     env = SmallOfficeEnv(lookahead=K, scenario=train, building=exp.building)
     env.reset(seed=0)

@@ -11,6 +11,7 @@ from lbcx.tracking import run
 TINY = ["controller=rlc", "lookahead=3", "days.train.limit=2", "days.test.limit=1", "days.start_step=120",
         "days.n_steps=24", "controller.hidden=[16]", "trainer.train_batch_size=96", "trainer.minibatch_size=48",
         "trainer.num_epochs=2", "trainer.val_every=1", "trainer.checkpoint_every=1", "trainer.num_env_runners=1",
+        "trainer.num_envs_per_env_runner=1",
         "trainer.num_cpus=2", "baseline=false", "progress=false"]
 
 
@@ -53,3 +54,28 @@ def test_ppo_sees_scaled_rewards_of_the_same_env(short_tou, building):
         _, r2, _, _, info2 = scaled.step(a)
         assert r1 == pytest.approx(-info1["cost"]) and r2 == pytest.approx(0.01 * r1, rel=1e-12)
         assert info2["cost"] == info1["cost"] > 0
+
+
+@pytest.mark.slow
+def test_initial_log_std_reaches_the_learner_and_the_samplers():
+    """trainer.init_log_std sets the policy's starting log std for every state, where PPO learns and samples."""
+    import numpy as np
+    import torch
+
+    from lbcx.app import build
+    from lbcx.controllers.rlc import _set_initial_log_std
+
+    exp = build(compose_config([*TINY, "trainer.iterations=1"]))
+    rlc = exp.controller()
+    rlc._ray()
+    algo = rlc.algorithm_config(exp.scenario("train")).build_algo()
+    try:
+        _set_initial_log_std(algo, -1.5)
+        obs = torch.randn(4, rlc.features.size)
+        for module in (algo.get_module(), algo.env_runner_group.foreach_env_runner(lambda r: r.module)[-1]):
+            dist = module.forward_inference({"obs": obs})["action_dist_inputs"].detach().numpy()
+            assert np.allclose(dist[:, 6:], -1.5)
+        bias = next(iter(algo.learner_group.get_weights().values()))["pi.net.mlp.0.bias"]
+        assert np.allclose(np.asarray(bias)[6:], -1.5)
+    finally:
+        algo.stop()

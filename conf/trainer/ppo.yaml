@@ -16,9 +16,13 @@ entropy_coeff: 0.0
 # day's return is O(10), not O(1000) (curves stay in cost units).
 vf_clip_param: 10.0
 reward_scale: 0.01
-# Sampling: 0 runners samples in the driver; N remote runners with M environments each.
-num_env_runners: 0
-num_envs_per_env_runner: 1
+# The Gaussian policy's initial log std in the [-1, 1] action space (null: RLlib's, std about 1).
+init_log_std: null
+# Sampling: 0 runners samples in the driver; N remote runners with M environments each (a gymnasium
+# vector env: RLlib's per-step overhead is paid once per vector step).  One PPO iteration (4032 steps,
+# TOU K=3, 2-core machine): 1 runner x 1 env 6.9 s, 1 x 8 2.1 s, 2 x 8 1.8 s, 0 x 8 (in the driver) 2.4 s.
+num_env_runners: 1
+num_envs_per_env_runner: 8
 # null: start Ray locally (num_cpus: null = all); "auto" or "ray://host:10001" attaches to a cluster.
 ray_address: null
 num_cpus: null

@@ -33,6 +33,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from lbcx.building.physics import N_ACTIONS
 from lbcx.controllers.policy import PolicyLearner
 from lbcx.envs.building import unit_to_box
 from lbcx.scenario import Observation, Scenario
@@ -46,11 +47,16 @@ TRAINER_DEFAULTS: dict[str, Any] = {
     # PPO
     "lr": 5e-5, "train_batch_size": 4032, "minibatch_size": 576, "num_epochs": 10, "gamma": 0.99,
     "lambda_": 0.95, "clip_param": 0.2, "entropy_coeff": 0.0, "vf_clip_param": 10.0,
+    # The Gaussian policy's initial log standard deviation in the [-1, 1] action space (null:
+    # RLlib's, about 0: std 1, so the first episodes act almost at random across the whole box).
+    "init_log_std": None,
     # PPO learns from reward_scale * (-stage cost): O(1) returns suit its value loss (clipped at
     # vf_clip_param); a day's raw cost is O(1000).  Curves are logged in cost units.
     "reward_scale": 0.01,
     # scale-out
-    "num_env_runners": 0, "num_envs_per_env_runner": 1, "ray_address": None, "num_cpus": None,
+    # (one PPO iteration of 4032 steps, TOU K=3, this 2-core machine: 0 runners x 1 env 6.7 s, 1 x 1 6.9 s,
+    # 1 x 8 2.1 s, 1 x 16 2.0 s, 2 x 8 1.8 s; RLlib's per-step overhead is paid once per vector step)
+    "num_env_runners": 1, "num_envs_per_env_runner": 8, "ray_address": None, "num_cpus": None,
     # tracking
     "val_every": 5, "checkpoint_every": 5, "resume_from": None,
 }
@@ -157,6 +163,8 @@ class RLC(PolicyLearner):
         elif algo is None:
             self._ray()
             algo = self.algorithm_config(train).build_algo()
+            if c["init_log_std"] is not None:
+                _set_initial_log_std(algo, float(c["init_log_std"]))
         self._algo = algo
         best, best_state = score(self.history, val is not None), self._best_state
         wall0 = time.perf_counter() - (self.history[-1]["wall_s"] if self.history else 0.0)
@@ -222,6 +230,24 @@ class RLC(PolicyLearner):
         dist = self._module.forward_inference({"obs": feats})["action_dist_inputs"]
         mean = dist[:, : dist.shape[1] // 2].numpy()  # Gaussian: the means come first
         return unit_to_box(self.building, mean)
+
+
+def _set_initial_log_std(algo: Any, value: float) -> None:
+    """Start the policy's log standard deviations at ``value`` (all states), on the learner and the samplers.
+
+    The policy head's last layer outputs the means, then the log standard deviations (RLlib's
+    diagonal Gaussian); its log-std rows get zero weights and bias ``value``.
+    """
+    weights = algo.learner_group.get_weights()
+    for state in weights.values():
+        last = sorted(k for k in state if k.startswith("pi.") and k.endswith(".bias"))[-1]
+        bias, kernel = np.array(state[last], copy=True), np.array(state[last[:-4] + "weight"], copy=True)
+        if bias.shape != (2 * N_ACTIONS,):
+            raise RuntimeError(f"trainer.init_log_std: the policy head {last} has {bias.shape}, not mean and log-std")
+        bias[N_ACTIONS:], kernel[N_ACTIONS:] = value, 0.0
+        state[last], state[last[:-4] + "weight"] = bias, kernel
+    algo.learner_group.set_weights(weights)
+    algo.env_runner_group.sync_weights(from_worker_or_learner_group=algo.learner_group)
 
 
 def _metrics(row: dict[str, float]) -> dict[str, float]:
