@@ -247,7 +247,8 @@ def _set_initial_log_std(algo: Any, value: float) -> None:
         bias[N_ACTIONS:], kernel[N_ACTIONS:] = value, 0.0
         state[last], state[last[:-4] + "weight"] = bias, kernel
     algo.learner_group.set_weights(weights)
-    algo.env_runner_group.sync_weights(from_worker_or_learner_group=algo.learner_group)
+    # Wait for the remote samplers (the default, 0 s, sends the weights without waiting).
+    algo.env_runner_group.sync_weights(from_worker_or_learner_group=algo.learner_group, timeout_seconds=60.0)
 
 
 def _metrics(row: dict[str, float]) -> dict[str, float]:
