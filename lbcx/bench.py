@@ -10,8 +10,8 @@ per day; MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   three, each also with the days spread over two workers (wall time per day);
   IPOPT iterations and the mean cost of each variant.
 * ``sim``: simulator throughput in day-steps per second (31 days x 288 steps).
-* ``mpc``: MPC and MPC-C per-day test time for each lookahead and program,
-  per-solve median and 95th percentile, the solver's own reported time over
+* ``mpc``: MPC (FATROP; ``--mpc mpc-ipopt`` adds it on IPOPT) and MPC-C per-day
+  test time for each lookahead and program, per-solve median and 95th percentile, the solver's own reported time over
   the solve's wall time (MPC-C: Clarabel's update and solve), iterations per
   solve, failures, one-off build time, and the relative error vs OPT on the
   same days (the paper's Figure 7).
@@ -220,10 +220,10 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8) -> 
 
 
 #: The RLC benchmark's PPO settings: lr 3e-4 (15 min, TOU K=3: +51% vs OPT; 1e-3: +139%;
-#: the paper's 5e-5 before reward scaling: +107%), two env runners of 8 environments each beside the
-#: learner (1.8 s per 4032-step iteration).  Measured Dec 2026 with one runner of one environment
-#: (6.9 s per iteration): +56% at 15 min, +49% at 30 min, +24.8% at 60 min (target 10%).
-RLC_BENCH = ("trainer.lr=3e-4", "trainer.num_env_runners=2", "trainer.num_envs_per_env_runner=8")
+#: the paper's 5e-5 before reward scaling: +107%), one env runner of one environment beside the
+#: learner (6.9 s per 4032-step iteration).  Measured Dec 2026: +56% at 15 min, +49% at 30 min,
+#: +24.8% at 60 min (target 10%).  Two runners of 8 environments (1.8 s per iteration): +78% at 15 min.
+RLC_BENCH = ("trainer.lr=3e-4", "trainer.num_env_runners=1", "trainer.num_envs_per_env_runner=1")
 
 
 def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3) -> list[dict[str, Any]]:

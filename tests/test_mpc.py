@@ -41,12 +41,13 @@ def test_full_horizon_mpc_solve_is_opt(short_tou, building):
 
 
 def test_fatrop_and_ipopt_agree_and_a_failed_fatrop_solve_is_retried(tou_day, building):
-    """The two MPC solvers plan the same NLP: same closed-loop cost (0.5%), both without failures.  With
-    FATROP stopped at its first iterate, IPOPT re-solves each step: no failure, the same cost again."""
+    """The two MPC solvers plan the same NLP: same closed-loop cost (0.5%), both without failures, warm or
+    cold.  With FATROP stopped at its first iterate, IPOPT re-solves each step: no failure, the same cost."""
     day = tou_day.subset([0])
     fat, ipo, retry = MPC(building), MPC(building, solver="ipopt"), MPC(building, fatrop={"max_iter": 0})
-    costs = [simulate(c, day, building, lookahead=12).daily_cost[0] for c in (fat, ipo, retry)]
-    assert fat.failures == ipo.failures == retry.failures == 0
+    cold = MPC(building, warm_start=False)  # every FATROP solve from minimum power
+    costs = [simulate(c, day, building, lookahead=12).daily_cost[0] for c in (fat, ipo, retry, cold)]
+    assert fat.failures == ipo.failures == retry.failures == cold.failures == 0
     assert not any(s.get("retried") for s in fat.stats)
     assert sum(bool(s.get("retried")) for s in retry.stats) > day.n_steps // 2
     assert np.allclose(costs, costs[1], rtol=5e-3)

@@ -21,8 +21,10 @@ init_log_std: null
 # Sampling: 0 runners samples in the driver; N remote runners with M environments each (a gymnasium
 # vector env: RLlib's per-step overhead is paid once per vector step).  One PPO iteration (4032 steps,
 # TOU K=3, 2-core machine): 1 runner x 1 env 6.9 s, 1 x 8 2.1 s, 2 x 8 1.8 s, 0 x 8 (in the driver) 2.4 s.
+# Yet 2 x 8 learned worse per wall second (TOU K=3, lr 3e-4: +78% vs OPT after 15 min; 1 x 1: +56%):
+# its 16 environments start their days together, so each batch holds the same hours of 16 days.
 num_env_runners: 1
-num_envs_per_env_runner: 8
+num_envs_per_env_runner: 1
 # null: start Ray locally (num_cpus: null = all); "auto" or "ray://host:10001" attaches to a cluster.
 ray_address: null
 num_cpus: null

@@ -4,7 +4,9 @@ At every step, solve the K-step problem with the bilinear plant and the exact
 cost (CasADi), apply the first action, re-plan at the next step.  No terminal
 cost.  Two solvers, one NLP (the stage functions of
 :func:`lbcx.controllers.opt.stage_functions`), built once per K and reused
-for every step and day, warm-started from the previous plan shifted by one step:
+for every step and day (FATROP: a solver per day, below), warm-started from
+the previous plan shifted by one step (``warm_start: false``: FATROP starts
+every solve from minimum power, IPOPT cold):
 
 * ``fatrop`` (default): FATROP, an interior-point method that exploits the
   optimal-control structure (a Riccati recursion over the stages instead of
@@ -234,7 +236,11 @@ class MPC(RecedingHorizon):
             key = (win.day, win.K, win.limit is not None)
             if key not in self._day_solvers:
                 self._day_solvers[key] = prob.new_solver()
-            start = warm if self.warm_start else self.idle_plan(win.K)
+            if self.warm_start:
+                start = warm
+            else:
+                idle = self.idle_plan(win.K).u
+                start = Plan(idle, rollout_states(self.building, win.x0, idle, win.w))
             plan, info = solve_stage(prob, self._day_solvers[key], win, self.building, start)
             if plan is None:
                 # IPOPT, cold from the shifted plan's actions, before the caller's fallback.

@@ -55,8 +55,9 @@ TRAINER_DEFAULTS: dict[str, Any] = {
     "reward_scale": 0.01,
     # scale-out
     # (one PPO iteration of 4032 steps, TOU K=3, this 2-core machine: 0 runners x 1 env 6.7 s, 1 x 1 6.9 s,
-    # 1 x 8 2.1 s, 1 x 16 2.0 s, 2 x 8 1.8 s; RLlib's per-step overhead is paid once per vector step)
-    "num_env_runners": 1, "num_envs_per_env_runner": 8, "ray_address": None, "num_cpus": None,
+    # 1 x 8 2.1 s, 1 x 16 2.0 s, 2 x 8 1.8 s; RLlib's per-step overhead is paid once per vector step.
+    # But 2 x 8 learned worse per wall second: +78% vs OPT after 15 min, against +56% with 1 x 1.)
+    "num_env_runners": 1, "num_envs_per_env_runner": 1, "ray_address": None, "num_cpus": None,
     # tracking
     "val_every": 5, "checkpoint_every": 5, "resume_from": None,
 }
