@@ -22,7 +22,7 @@ per day; MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
 * ``mpccl``: MPC-CL layer time per call (forward, backward) for K <= 12, the
   projected epoch time, a training run (``--mpccl-epochs``, default 9) with its
   learning curve, and its test error beside OPT's, MPC-C's and MPC's at the same K
-  and MPC's at K=48 (targets, K=12: training <= 1,200 s, within 1% of MPC K=48,
+  and at K=48 (targets, K=12: training <= 1,200 s, within 1% of MPC K=48,
   >= 15% below MPC K=12).
 * ``rlc``: environment steps per second, then PPO on TOU K=3 with the test error
   after 15, 30 and 60 minutes of training (target: within 10% of OPT by 3,600 s).
@@ -204,7 +204,7 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8) -> 
 
         b = exp.building
         runs = {"mpccl": (ctrl, K), "opt": (OPT(b, progress=False), K), "mpcc": (MPCC(b), K), "mpc": (MPC(b), K),
-                "mpc48": (MPC(b), 48)}
+                "mpc48": (MPC(b), 48), "mpcc48": (MPCC(b), 48)}
         costs = {k: float(simulate(c, test, b, la, workers=2).daily_cost.mean()) for k, (c, la) in runs.items()}
         rows.append({"bench": "MPC-CL tou", "variant": f"K={K}, {epochs} epochs x {batch_days}-day batches",
                      "layer_fwd_s_per_call_31_days": round(fwd, 3), "layer_bwd_s_per_call_31_days": round(bwd, 3),
