@@ -11,10 +11,11 @@ per day; MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   IPOPT iterations and the mean cost of each variant.
 * ``sim``: simulator throughput in day-steps per second (31 days x 288 steps).
 * ``mpc``: MPC (FATROP; ``--mpc mpc-ipopt`` adds it on IPOPT) and MPC-C per-day
-  test time for each lookahead and program, per-solve median and 95th percentile, the solver's own reported time over
-  the solve's wall time (MPC-C: Clarabel's update and solve), iterations per
-  solve, failures, one-off build time, and the relative error vs OPT on the
-  same days (the paper's Figure 7).
+  test time for each lookahead and program, per-solve median and 95th
+  percentile, the solver's own reported time over the solve's wall time
+  (MPC-C: Clarabel's update and solve), iterations per solve, failures,
+  one-off build time, and the relative error vs OPT on the same days (the
+  paper's Figure 7).
 * ``dpc``: DPC trained on TOU with K=3 on the 31 July days: training wall time,
   the learning curve (cost vs episodes and seconds), test relative error vs OPT
   on August, seconds until validation came within 2% of OPT (target: <= 120 s),
@@ -174,7 +175,7 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8) -> 
     ``dpc`` section).  Then ``epochs`` epochs over the July days in batches of
     ``batch_days`` with the trainer's defaults, the learning curve (episodes,
     seconds, validation cost on the August days), and the test cost against
-    OPT, MPC-C and MPC at the same K and MPC at K=48.
+    OPT, MPC-C and MPC at the same K and at K=48.
     """
     from lbcx.controllers.mpccl import horizons
 

@@ -37,8 +37,8 @@ from lbcx.building.physics import N_ACTIONS, N_ZONES, Building
 from lbcx.controllers.opt import (
     DEFAULT_IPOPT,
     DayProblem,
+    StageNLP,
     build_day_problem,
-    nlp_params,
     rollout_states,
     stage_functions,
 )
@@ -77,22 +77,17 @@ FATROP_OPTS: dict[str, Any] = {"tol": 1e-6, "print_level": 0, "mu_init": 1e-6, "
 
 
 @dataclass(frozen=True)
-class StageProblem:
+class StageProblem(StageNLP):
     """The K-step NLP in the stage order a structure-exploiting solver reads.
 
     Decision vector ``z = [x_0, u_0, y_0, x_1, ..., u_{K-1}, y_{K-1}, x_K]``:
     states, actions and (smooth form only) the stage's ``n_aux`` aux points;
     constraints ``[x_0 - x0, x_1 - f(x_0, u_0), ..., x_K - f(x_{K-1}, u_{K-1})]``,
-    all equalities; parameters as every NLP here (:func:`lbcx.controllers.opt.nlp_params`).
+    all equalities; parameters and aux points as every NLP here (:class:`lbcx.controllers.opt.StageNLP`).
     """
 
     nlp: dict[str, ca.SX]
     opts: dict[str, Any]
-    K: int
-    has_limit: bool
-    n_aux: int
-    aux_bounds: ca.Function  # (P, LO, HI, LIM) [1, K] each -> lower, upper [n_aux, K]
-    aux_values: ca.Function  # (X_prev, U, W) [., K] -> the projected quantities [n_aux, K]
 
     def new_solver(self) -> ca.Function:
         """A FATROP solver with its own memory.
@@ -102,26 +97,7 @@ class StageProblem:
         solver shared across days would make a day's plan depend on the other
         days in the batch and on their order.  MPC gives each day its own.
         """
-        return ca.nlpsol(f"mpc_{self.K}", "fatrop", self.nlp, self.opts)
-
-    def params(self, win: Window) -> np.ndarray:
-        return nlp_params(self.has_limit, win.x0, win.w, win.price, win.lo, win.hi, win.limit)
-
-    def aux_box(self, win: Window) -> tuple[np.ndarray, np.ndarray]:
-        """Bounds ``[K, n_aux]`` of the aux points (empty in the kinked form)."""
-        if not self.n_aux:
-            return np.zeros((self.K, 0)), np.zeros((self.K, 0))
-        lim = np.zeros(self.K) if win.limit is None else win.limit
-        lb, ub = self.aux_bounds(*(np.asarray(a, dtype=float).reshape(1, -1) for a in (win.price, win.lo, win.hi, lim)))
-        return lb.full().T, ub.full().T
-
-    def aux_guess(self, win: Window, u: np.ndarray, x_next: np.ndarray,
-                  box: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-        """The optimal aux points ``[K, n_aux]`` for given actions and states: their projections."""
-        if not self.n_aux:
-            return np.zeros((self.K, 0))
-        x_prev = np.vstack([win.x0, x_next[:-1]])
-        return np.clip(self.aux_values(x_prev.T, u.T, win.w.T).full().T, *box)
+        return ca.nlpsol(f"mpc_{self.n_steps}", "fatrop", self.nlp, self.opts)
 
     def pack(self, x0: np.ndarray, u: np.ndarray, y: np.ndarray, x_next: np.ndarray) -> np.ndarray:
         """``z`` from ``x_0 [5]``, actions ``[K, 6]``, aux points ``[K, n_aux]`` and ``x_1..x_K [K, 5]``."""
@@ -130,13 +106,13 @@ class StageProblem:
     def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Actions ``[K, 6]``, aux points ``[K, n_aux]`` and states ``x_1..x_K`` ``[K, 5]`` from ``z``."""
         a = N_ACTIONS + self.n_aux
-        body = np.asarray(z).ravel()[N_ZONES:].reshape(self.K, a + N_ZONES)
+        body = np.asarray(z).ravel()[N_ZONES:].reshape(self.n_steps, a + N_ZONES)
         return body[:, :N_ACTIONS], body[:, N_ACTIONS:a], body[:, a:]
 
     def bounds(self, lbu: np.ndarray, ubu: np.ndarray,
                box: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """The action box ``[K, 6]`` and aux intervals on every stage; states free (``x_0`` by its equality)."""
-        free = np.full((self.K, N_ZONES), np.inf)
+        free = np.full((self.n_steps, N_ZONES), np.inf)
         return (np.concatenate([-free[0], np.hstack([lbu, box[0], -free]).ravel()]),
                 np.concatenate([free[0], np.hstack([ubu, box[1], free]).ravel()]))
 
@@ -165,7 +141,7 @@ def build_stage_problem(building: Building, K: int, has_limit: bool, nu: float, 
     gg = ca.vertcat(*g)
     opts = {"structure_detection": "auto", "equality": [True] * gg.shape[0], "print_time": False,
             "record_time": True, "fatrop": {**FATROP_OPTS, **dict(fatrop)}}
-    return StageProblem(nlp={"x": ca.vertcat(*z), "p": ca.vertcat(*p), "f": J, "g": gg}, opts=opts, K=K,
+    return StageProblem(nlp={"x": ca.vertcat(*z), "p": ca.vertcat(*p), "f": J, "g": gg}, opts=opts, n_steps=K,
                         has_limit=has_limit, n_aux=f.n_aux, aux_bounds=f.aux_bounds.map(K),
                         aux_values=f.aux_values.map(K))
 
@@ -175,10 +151,11 @@ def solve_stage(prob: StageProblem, solver: ca.Function, win: Window, building: 
     """One FATROP solve of ``win`` (``solver``: one of ``prob.new_solver()``) from the shifted plan ``warm``."""
     lbu, ubu = win.action_bounds(building)
     u0, x0 = np.clip(warm.u, lbu, ubu), warm.x
-    box = prob.aux_box(win)
+    data = (win.price, win.lo, win.hi, win.limit)
+    box = prob.aux_box(*data)
     lbx, ubx = prob.bounds(lbu, ubu, box)
-    z0 = prob.pack(win.x0, u0, prob.aux_guess(win, u0, x0, box), x0)
-    sol = solver(x0=z0, p=prob.params(win), lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+    z0 = prob.pack(win.x0, u0, prob.aux_guess(win.x0, u0, x0, win.w, box), x0)
+    sol = solver(x0=z0, p=prob.params(win.x0, win.w, *data), lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
     st = solver.stats()
     info = {"success": bool(st["success"]), "status": str(st["return_status"]),
             "iterations": int(st["iter_count"]), "objective": float(sol["f"]),

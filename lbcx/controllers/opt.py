@@ -61,25 +61,12 @@ def initial_guess(building: Building, kind: str, n_steps: int) -> np.ndarray:
     return np.tile(np.clip(guesses[kind], lb, ub), (n_steps, 1))
 
 
-def nlp_params(has_limit: bool, x0: np.ndarray, w: np.ndarray, price: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-               limit: np.ndarray | None) -> np.ndarray:
-    """The parameter vector of every N-stage NLP here: ``[x0, vec(W), P, LO, HI(, LIM)]`` (``w`` is ``[N, 6]``)."""
-    parts = [x0, w.T.ravel(order="F"), price, lo, hi]
-    if has_limit:
-        parts.append(limit)
-    return np.concatenate([np.asarray(p, dtype=float).ravel(order="F") for p in parts])
-
-
 @dataclass(frozen=True)
-class DayProblem:
-    """A parametric day-long NLP and the bookkeeping to fill and read it.
+class StageNLP:
+    """What every N-stage CasADi NLP here shares, whatever its variable order: the parameters
+    ``[x0, vec(W), P, LO, HI(, LIM)]`` and the ``n_aux`` aux points ``y`` per stage of the
+    squared-distance terms (:func:`projection_ops`; none in the kinked form)."""
 
-    Decision vector ``z = [u_0..u_{N-1} (6 each), x_1..x_N (5 each), y_0..y_{N-1}]``:
-    actions, states (multiple shooting) and, per stage, the ``n_aux`` points
-    ``y`` of the squared-distance terms (:func:`projection_ops`).
-    """
-
-    solver: ca.Function
     n_steps: int
     has_limit: bool
     n_aux: int
@@ -88,34 +75,20 @@ class DayProblem:
 
     def params(self, x0: np.ndarray, w: np.ndarray, price: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                limit: np.ndarray | None) -> np.ndarray:
-        return nlp_params(self.has_limit, x0, w, price, lo, hi, limit)
-
-    def pack(self, u: np.ndarray, x_next: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Decision vector from actions ``[N, 6]``, states ``x_1..x_N`` ``[N, 5]`` and aux points ``[N, n_aux]``."""
-        return np.concatenate([u.ravel(), x_next.ravel(), y.ravel()])
-
-    def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        n, z = self.n_steps, np.asarray(z).ravel()
-        nu, nx = n * N_ACTIONS, n * N_ZONES
-        return (z[:nu].reshape(n, N_ACTIONS), z[nu:nu + nx].reshape(n, N_ZONES),
-                z[nu + nx:].reshape(n, self.n_aux))
+        """The parameter vector (``w`` is ``[N, 6]``)."""
+        parts = [x0, w.T.ravel(order="F"), price, lo, hi]
+        if self.has_limit:
+            parts.append(limit)
+        return np.concatenate([np.asarray(p, dtype=float).ravel(order="F") for p in parts])
 
     def aux_box(self, price: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                 limit: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+                limit: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds ``[N, n_aux]`` of the aux points (computed once per solve, used twice)."""
         if not self.n_aux:  # the kinked form: nothing to evaluate (MPC calls this at every step)
             return np.zeros((self.n_steps, 0)), np.zeros((self.n_steps, 0))
         lim = np.zeros(self.n_steps) if limit is None else limit
         lb, ub = self.aux_bounds(*(np.asarray(a, dtype=float).reshape(1, -1) for a in (price, lo, hi, lim)))
         return lb.full().T, ub.full().T  # [N, n_aux]
-
-    def bounds(self, building: Building, box: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """Action box on every step, free states, aux points in their intervals (``box``: :meth:`aux_box`)."""
-        n = self.n_steps
-        alb, aub = box
-        lbx = np.concatenate([np.tile(building.lb, n), np.full(n * N_ZONES, -np.inf), alb.ravel()])
-        ubx = np.concatenate([np.tile(building.ub, n), np.full(n * N_ZONES, np.inf), aub.ravel()])
-        return lbx, ubx
 
     def aux_guess(self, x0: np.ndarray, u: np.ndarray, x_next: np.ndarray, w: np.ndarray,
                   box: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
@@ -128,6 +101,36 @@ class DayProblem:
         x_prev = np.vstack([x0, x_next[:-1]])
         v = self.aux_values(x_prev.T, u.T, np.asarray(w).T).full().T
         return np.clip(v, *box)
+
+
+@dataclass(frozen=True)
+class DayProblem(StageNLP):
+    """A parametric day-long NLP (OPT's; MPC's on IPOPT) and the bookkeeping to fill and read it.
+
+    Decision vector ``z = [u_0..u_{N-1} (6 each), x_1..x_N (5 each), y_0..y_{N-1}]``:
+    actions, states (multiple shooting) and, per stage, the ``n_aux`` points
+    ``y`` of the squared-distance terms (:func:`projection_ops`).
+    """
+
+    solver: ca.Function
+
+    def pack(self, u: np.ndarray, x_next: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Decision vector from actions ``[N, 6]``, states ``x_1..x_N`` ``[N, 5]`` and aux points ``[N, n_aux]``."""
+        return np.concatenate([u.ravel(), x_next.ravel(), y.ravel()])
+
+    def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        n, z = self.n_steps, np.asarray(z).ravel()
+        nu, nx = n * N_ACTIONS, n * N_ZONES
+        return (z[:nu].reshape(n, N_ACTIONS), z[nu:nu + nx].reshape(n, N_ZONES),
+                z[nu + nx:].reshape(n, self.n_aux))
+
+    def bounds(self, building: Building, box: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Action box on every step, free states, aux points in their intervals (``box``: :meth:`aux_box`)."""
+        n = self.n_steps
+        alb, aub = box
+        lbx = np.concatenate([np.tile(building.lb, n), np.full(n * N_ZONES, -np.inf), alb.ravel()])
+        ubx = np.concatenate([np.tile(building.ub, n), np.full(n * N_ZONES, np.inf), aub.ravel()])
+        return lbx, ubx
 
 
 def projection_ops() -> tuple[Ops, list[tuple[ca.SX, ca.SX, ca.SX, ca.SX]]]:
