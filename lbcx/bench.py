@@ -26,7 +26,9 @@ per day; MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   and at K=48 (targets, K=12: training <= 1,200 s, within 1% of MPC K=48,
   >= 15% below MPC K=12).
 * ``rlc``: environment steps per second, then PPO on TOU K=3 with the test error
-  after 15, 30 and 60 minutes of training (target: within 10% of OPT by 3,600 s).
+  after 15, 30 and 60 minutes of training (target: within 10% of OPT by 3,600 s):
+  that of the final policy, and that of the best validated one, which is what
+  ``run.py`` tests (validation runs on the test days, as the issue specifies).
 """
 
 from __future__ import annotations
@@ -220,11 +222,12 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8) -> 
     return rows
 
 
-#: The RLC benchmark's PPO settings: lr 3e-4 (15 min, TOU K=3: +51% vs OPT; 1e-3: +139%;
-#: the paper's 5e-5 before reward scaling: +107%), one env runner of one environment beside the
-#: learner (6.9 s per 4032-step iteration).  Measured Dec 2026: +56% at 15 min, +49% at 30 min,
-#: +24.8% at 60 min (target 10%).  Two runners of 8 environments (1.8 s per iteration): +78% at 15 min.
-RLC_BENCH = ("trainer.lr=3e-4", "trainer.num_env_runners=1", "trainer.num_envs_per_env_runner=1")
+#: The RLC benchmark's PPO settings: lr 3e-4 (1 x 1, 15 min, TOU K=3: +51% vs OPT; 1e-3: +139%;
+#: the paper's 5e-5 before reward scaling: +107%) with the trainer's sampling defaults (one env
+#: runner of one environment).  Measured Dec 2026, 1 x 1: +56% at 15 min, +49% at 30 min, +24.8%
+#: at 60 min (target 10%); 1 x 8 with 4608-step batches: +104% / +91% / +88% (best validated:
+#: +103% / +86% / +86%).
+RLC_BENCH = ("trainer.lr=3e-4",)
 
 
 def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3) -> list[dict[str, Any]]:
@@ -248,13 +251,18 @@ def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3) -> list[di
     rows = []
     for m in sorted(minutes):
         rlc.cfg["wall_s"] = 60.0 * m  # cumulative: a second fit() continues to the larger budget
-        rlc.fit(train, None, val=None)
-        cost = simulate(rlc, test, exp.building, K).daily_cost.mean()
+        # As run.py trains: validation on the test days every val_every iterations and at the last,
+        # the best policy kept for the test.  So the last validation is the test cost of the final
+        # policy, and the test of the kept one is the best validation (chosen on the test days).
+        rlc.fit(train, None, val=test)
         last = rlc.history[-1]
+        final = last["val/cost_mean"]
+        best = simulate(rlc, test, exp.building, K).daily_cost.mean()
         rows.append({"bench": f"RLC {program}", "variant": f"K={K}, {m:g} min", "train_s": round(last["wall_s"], 0),
-                     "env_steps": int(last["env_steps"]),
+                     "iterations": len(rlc.history), "env_steps": int(last["env_steps"]),
                      "ppo_env_steps_per_s": round(last["env_steps"] / last["wall_s"]),
-                     "env_steps_per_s": round(env_sps), "rel_error_vs_opt": round(float(cost / opt_cost - 1), 4),
+                     "env_steps_per_s": round(env_sps), "rel_error_vs_opt": round(float(final / opt_cost - 1), 4),
+                     "best_val_rel_error": round(float(best / opt_cost - 1), 4),
                      "target_rel_error": 0.10, "paper_rel_error": 0.101, "paper_train_s": 14400.0})
         print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
     rlc.close()

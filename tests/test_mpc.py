@@ -10,12 +10,12 @@ import pytest
 from lbcx.app import compose_config
 from lbcx.building import physics as phy
 from lbcx.controllers.mpc import MPC
-from lbcx.controllers.mpcc import MPCC, build_convex_problem
+from lbcx.controllers.mpcc import MPCC, build_convex_problem, solve_convex
 from lbcx.controllers.opt import OPT
 from lbcx.controllers.rbc import RBC
 from lbcx.controllers.receding import Plan, RecedingHorizon, window
 from lbcx.data import select_days
-from lbcx.programs import TOU
+from lbcx.programs import PC, TOU
 from lbcx.scenario import make_scenario
 from lbcx.simulate import simulate
 from lbcx.tracking import run
@@ -53,11 +53,13 @@ def test_fatrop_and_ipopt_agree_and_a_failed_fatrop_solve_is_retried(tou_day, bu
     assert np.allclose(costs, costs[1], rtol=5e-3)
 
 
-def test_fatrop_day_plans_do_not_depend_on_the_batch(tou_day, building):
-    """FATROP keeps state between calls; each day has its own solver, so a day planned alone or beside
-    another (another call order, another worker split) gets the very same closed loop."""
-    both = simulate(MPC(building), tou_day, building, lookahead=12)
-    alone = simulate(MPC(building), tou_day.subset([1]), building, lookahead=12)
+@pytest.mark.parametrize("controller", [MPC, MPCC])
+def test_day_plans_do_not_depend_on_the_batch(controller, tou_day, building):
+    """FATROP keeps state between calls and Clarabel keeps the scaling of its first problem; each day has
+    its own solvers, so a day planned alone or beside another (another call order, another worker
+    split) gets the very same closed loop."""
+    both = simulate(controller(building), tou_day, building, lookahead=12)
+    alone = simulate(controller(building), tou_day.subset([1]), building, lookahead=12)
     assert np.array_equal(both.u[1], alone.u[0]) and both.daily_cost[1] == alone.daily_cost[0]
 
 
@@ -92,7 +94,7 @@ def test_mpcc_problem_is_the_physics_twin(short_tou, building):
     obs = short_tou.observe(building, 10, x, u_bar, K)
     win = window(obs, 0, K)
     cvx = build_convex_problem(building, K, False, 0.0)
-    cvx.set(win, building)
+    cvx.set(cvx.values(win, building))
     u = rng.uniform(building.lb, building.ub, size=(K, 6))
     u[0] = win.u_prev
     xs = [win.x0]
@@ -114,6 +116,32 @@ def test_mpcc_problem_is_the_physics_twin(short_tou, building):
     assert np.allclose(xs[1], phy.step(building, win.x0, u[0], win.w[0]), atol=1e-12)
     exact0 = phy.stage_cost(building, win.x0, u[0], win.w[0], win.price[0], win.lo[0], win.hi[0])
     assert twin[0] == pytest.approx(exact0, rel=1e-12)
+
+
+@pytest.mark.parametrize(("program", "terminal"), [("tou", None), ("pc", None), ("tou", "quadratic")])
+def test_mpcc_direct_clarabel_path_is_cvxpys_solve(program, terminal, inputs, building):
+    """MPC-C's hand-applied parameter map and in-place Clarabel updates give cvxpy's own solution,
+    over several windows (the data change between solves) and with parameters in P (the quadratic terminal)."""
+    prog = TOU() if program == "tou" else PC()
+    sc = make_scenario(inputs, prog, select_days("2020-08-03", "2020-08-04"), start_step=140, n_steps=40, T0=24.0)
+    K, rng = 12, np.random.default_rng(5)
+    cvx = build_convex_problem(building, K, sc.limit is not None, float(sc.nu), terminal)
+    memory: dict = {}  # one solver, updated in place after the first window
+    for t, day in ((0, 0), (7, 1), (33, 0)):
+        x = building.state_from_temps(rng.uniform(21.0, 27.0, size=(2, 5)))
+        obs = sc.observe(building, t, x, rng.uniform(building.lb, building.ub, size=(2, 6)), K)
+        theta, q = (rng.normal(0, 5, 5), rng.uniform(0, 2, 5)) if terminal else (None, None)
+        values = cvx.values(window(obs, day, K), building, theta=theta, q=q)
+        plan, info = solve_convex(cvx, values, "CLARABEL", {}, warm=True, memory=memory)
+        assert info["success"] and len(memory) == 1
+        cvx.set(values)
+        cvx.problem.solve(solver="CLARABEL")
+        # The optimum (the plan itself is not unique: some stages are degenerate).
+        assert info["objective"] == pytest.approx(cvx.problem.value, rel=1e-6)
+        # The plan read off the primal vector obeys the window's linearised dynamics and the box.
+        xs = np.vstack([values["x0"], plan.x])
+        assert np.allclose(xs[1:], xs[:-1] @ values["F"].T + plan.u @ values["G"].T + values["c"], atol=1e-6)
+        assert np.all(plan.u >= values["lbu"] - 1e-6) and np.all(plan.u <= values["ubu"] + 1e-6)
 
 
 def test_padding_past_the_end_of_the_day(short_tou, building):

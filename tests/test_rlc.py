@@ -79,3 +79,20 @@ def test_initial_log_std_reaches_the_learner_and_the_samplers():
         assert np.allclose(np.asarray(bias)[6:], -1.5)
     finally:
         algo.stop()
+
+
+def test_env_runners_draw_their_own_days(short_tou, building):
+    """RLlib seeds runner i's environment j with seed + i + j; the runner offset keeps their day sequences apart."""
+    from lbcx.controllers.rlc import _env_creator
+
+    class EnvContext(dict):  # what RLlib passes the creator: the env config plus the runner's index
+        worker_index = 0
+
+    def days(worker: int, seed: int) -> list[str]:
+        ctx = EnvContext(scenario=short_tou, building=building, lookahead=3)
+        ctx.worker_index = worker
+        env = _env_creator(ctx)
+        return [env.reset(seed=seed)[1]["date"]] + [env.reset()[1]["date"] for _ in range(15)]
+
+    assert days(0, 7) == days(0, 7)  # seeded: repeatable
+    assert days(1, 7 + 1 + 1) != days(2, 7 + 2 + 0)  # the same RLlib seed on two runners

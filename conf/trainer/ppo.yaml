@@ -16,13 +16,14 @@ entropy_coeff: 0.0
 # day's return is O(10), not O(1000) (curves stay in cost units).
 vf_clip_param: 10.0
 reward_scale: 0.01
-# The Gaussian policy's initial log std in the [-1, 1] action space (null: RLlib's, std about 1).
+# The Gaussian policy's initial log std in the [-1, 1] action space (null: RLlib's, std about 1;
+# -1 learned much slower: +213% vs OPT after 10 min against +51%).
 init_log_std: null
-# Sampling: 0 runners samples in the driver; N remote runners with M environments each (a gymnasium
-# vector env: RLlib's per-step overhead is paid once per vector step).  One PPO iteration (4032 steps,
-# TOU K=3, 2-core machine): 1 runner x 1 env 6.9 s, 1 x 8 2.1 s, 2 x 8 1.8 s, 0 x 8 (in the driver) 2.4 s.
-# Yet 2 x 8 learned worse per wall second (TOU K=3, lr 3e-4: +78% vs OPT after 15 min; 1 x 1: +56%):
-# its 16 environments start their days together, so each batch holds the same hours of 16 days.
+# Sampling: 0 runners samples in the driver; N remote runners with M environments each, stepped as
+# one gymnasium vector env (RLlib's per-step overhead is paid once per vector step).  TOU K=3, lr
+# 3e-4, 2-core machine: 1 runner x 1 env about 6.9 s per 4032-step iteration, +24.8% vs OPT after
+# 60 min; 1 x 8 with batches of 16 whole days (train_batch_size 4608) about 4.8 s per iteration,
+# yet +104% / +91% / +88% after 15 / 30 / 60 min (another seed: +49.6% after 15 min).
 num_env_runners: 1
 num_envs_per_env_runner: 1
 # null: start Ray locally (num_cpus: null = all); "auto" or "ray://host:10001" attaches to a cluster.

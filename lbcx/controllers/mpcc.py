@@ -11,7 +11,10 @@ once: the linearised dynamics enter as the coefficients of
 :func:`lbcx.building.physics.linear_coefficients` (so the solver plans on
 the physics module's own twin), the stage cost is
 :func:`lbcx.building.physics.cost_terms` written on per-stage cvxpy
-expressions.  Each step only writes parameter values and calls the solver.
+expressions.  Each step only computes the parameter values and calls the
+solver; with Clarabel (the default) the compiled parameter-to-data map is
+applied by hand and the solver's data overwritten in place
+(:class:`ClarabelDirect`).
 """
 
 from __future__ import annotations
@@ -23,11 +26,14 @@ from typing import Any
 
 import cvxpy as cp
 import numpy as np
+from cvxpy.lin_ops.lin_op import CONSTANT_ID
+from cvxpy.settings import PARAM_PROB
 
 from lbcx.building import physics as phy
 from lbcx.building.backends import Ops, get_ops
 from lbcx.building.physics import N_ACTIONS, N_ZONES, Building
 from lbcx.controllers.receding import Plan, RecedingHorizon, Window
+from lbcx.scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -39,11 +45,12 @@ class ConvexProblem:
     U: cp.Variable  # [K, 6]
     X: cp.Variable  # [K + 1, 5]
     K: int
-    cache: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    #: Per solver and options, what solving needs beyond the problem (:class:`ClarabelDirect`).
+    cache: dict[Any, Any] = field(default_factory=dict, compare=False, repr=False)
 
-    def set(self, win: Window, building: Building, theta: np.ndarray | None = None,
-            q: np.ndarray | None = None) -> None:
-        """Write one window's numbers into the parameters."""
+    def values(self, win: Window, building: Building, theta: np.ndarray | None = None,
+               q: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """One window's numbers for the parameters, by name."""
         F, G, c, g, h = phy.linear_coefficients(building, win.u_prev, win.T0, win.w)
         lbu, ubu = win.action_bounds(building)
         values = {"x0": win.x0, "F": F, "G": G, "c": c, "g": g, "h": h,
@@ -55,8 +62,12 @@ class ConvexProblem:
             values["theta"] = np.zeros(N_ZONES) if theta is None else theta
         if "q" in self.params:
             values["q"] = np.zeros(N_ZONES) if q is None else q
+        return {k: np.asarray(v, dtype=float) for k, v in values.items()}
+
+    def set(self, values: dict[str, np.ndarray]) -> None:
+        """Write :meth:`values` into the cvxpy parameters (cvxpy's own solve path; compiling)."""
         for k, v in values.items():
-            self.params[k].value = np.asarray(v, dtype=float)
+            self.params[k].value = v
 
 
 def projection_ops() -> tuple[Ops, list[cp.Constraint]]:
@@ -152,6 +163,8 @@ class MPCC(RecedingHorizon):
 
     #: The terminal-cost form of the planned problem (MPC-CL sets one).
     terminal_form = None
+    #: Per day of the batch, its Clarabel solvers (:class:`ClarabelDirect`); emptied by ``reset``.
+    _memory: dict[int, dict[Any, Any]] = field(default_factory=dict, init=False, repr=False)
 
     def prepare(self, K: int, has_limit: bool, nu: float) -> None:
         build_convex_problem(self.building, K, has_limit, nu, self.terminal_form).problem.get_problem_data(self.solver)
@@ -159,10 +172,22 @@ class MPCC(RecedingHorizon):
     def convex_problem(self, win: Window) -> ConvexProblem:
         return build_convex_problem(self.building, win.K, win.limit is not None, self._nu, self.terminal_form)
 
+    def reset(self, scenario: Scenario) -> None:
+        super().reset(scenario)
+        self._memory = {}
+
+    def __getstate__(self) -> dict[str, Any]:
+        # Clarabel solvers do not pickle (workers get copies of the controller); they are rebuilt per day.
+        return {**self.__dict__, "_memory": {}}
+
+    def day_memory(self, win: Window) -> dict[Any, Any]:
+        """Where day ``win.day``'s solvers live: a day's plans never depend on the other days of the batch."""
+        return self._memory.setdefault(win.day, {})
+
     def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
         cvx = self.convex_problem(win)
-        cvx.set(win, self.building)
-        return solve_convex(cvx, self.solver, self.solver_options, warm is not None)
+        return solve_convex(cvx, cvx.values(win, self.building), self.solver, self.solver_options, warm is not None,
+                            memory=self.day_memory(win))
 
 
 #: Clarabel settings under the user's ``solver_options``.  Iterative refinement of each KKT solve
@@ -170,39 +195,146 @@ class MPCC(RecedingHorizon):
 #: (K=48: 15 iterations either way, objective equal to 1e-9); presolve off was about 10% faster
 #: again, same iterations and costs.  TOU K=48, 3 days, with :func:`projection_ops`: 6.8 s per day
 #: before both changes and the smaller form, 2.8 s after (refinement off alone: 4.0-4.7 s).
-CLARABEL_DEFAULTS: dict[str, Any] = {"iterative_refinement_enable": False, "presolve_enable": False}
+#: Presolve off and structural zeros kept are also what in-place data updates need.  Tolerances
+#: stay Clarabel's (1e-8): 1e-6 took 11.7 instead of 13.4 iterations per solve (8% less time, TOU
+#: K=48, 3 days), but moved a closed loop by 1.4e-4 of its cost (degenerate stages), away from
+#: MPC-CL's training layer, which solves the same problem at 1e-8.
+CLARABEL_DEFAULTS: dict[str, Any] = {"iterative_refinement_enable": False, "presolve_enable": False,
+                                     "input_sparse_dropzeros": False}
 
 
-def solve_convex(cvx: ConvexProblem, solver: str, options: dict[str, Any],
-                 warm: bool) -> tuple[Plan | None, dict[str, Any]]:
-    """Solve, and read the plan; ``(None, info)`` unless the solver reports an optimum.
+@dataclass(eq=False)  # hashed by identity: the key of its solvers in a memory
+class ClarabelDirect:
+    """The compiled problem's parameter-to-data map, applied by hand to Clarabel solvers' data.
 
-    With Clarabel the parameters are applied to the compiled problem and the
-    solver is called on the resulting data directly, reading the actions and
-    states from the primal vector.  ``Problem.solve`` would also recover the
-    duals of every constraint and re-evaluate the objective tree, which costs
-    more than the solve itself for this small problem (a profile: 13 of 20 ms
-    at K=12).  Other solvers take the standard path.
+    cvxpy compiles a DPP problem once into a linear map from the parameter
+    vector to the solver's data (its ``ParamConeProg``).  Applying it through
+    ``get_problem_data`` validates every parameter value and builds a dozen
+    scipy matrices per call, which cost about as much as Clarabel's solve
+    here (a profile, TOU K=48: 3.6 of 9.4 s).  This keeps the map's matrices
+    and the data's fixed sparsity, and per solve only multiplies the
+    parameter vector and overwrites Clarabel's data in place (``update``):
+    the numbers cvxpy would pass (the tests check the optimum against
+    ``Problem.solve``).  A Clarabel solver keeps the equilibration it computed
+    from the first data it was given, so its plans depend slightly on that
+    first problem: the solvers live in a ``memory`` the caller owns (MPC-C:
+    one per day, as MPC's FATROP solvers).
+    """
+
+    cols: dict[int, tuple[int, int]]  # parameter id -> (first column, size) in the parameter vector
+    n_params: int
+    offsets: dict[int, int]  # variable id -> offset in the primal vector
+    q_map: Any  # CSR (n + 1) x (n_params + 1): q, then the objective's constant
+    a_map: Any  # CSR: the values of [A | b], column by column (cvxpy's CSC order)
+    a_pattern: tuple[np.ndarray, np.ndarray, tuple[int, int]]  # A's row indices, column pointers, shape
+    b_rows: np.ndarray  # the rows of b's stored values
+    p_map: Any | None  # CSR: the values of P (both triangles); None when P has no entries
+    p_upper: np.ndarray | None  # which of them are on or above the diagonal (Clarabel takes triu(P))
+    p_pattern: tuple[np.ndarray, np.ndarray] | None  # triu(P)'s row indices and column pointers
+    cones: list[Any]
+    settings: Any
+
+    @classmethod
+    def build(cls, cvx: ConvexProblem, values: dict[str, np.ndarray], options: dict[str, Any]) -> ClarabelDirect:
+        """Compile (cvxpy) with ``values`` in the parameters and keep the map."""
+        import scipy.sparse as sp
+        from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import dims_to_solver_cones
+
+        cvx.set(values)
+        data, chain, inverse = cvx.problem.get_problem_data("CLARABEL", enforce_dpp=True)
+        prog = data[PARAM_PROB]
+        if set(prog.param_id_to_col) - {CONSTANT_ID} != {p.id for p in cvx.params.values()}:
+            raise RuntimeError("MPC-C: cvxpy's compiled parameters are not the problem's own")
+        prog.reduced_A.cache(keep_zeros=False)
+        indices, indptr, (m, n1) = prog.reduced_A.problem_data_index
+        n = n1 - 1
+        nnz = int(indptr[n])
+        if not sp.csc_array((np.ones(nnz), indices[:nnz], indptr[: n + 1]), shape=(m, n)).has_sorted_indices:
+            raise RuntimeError("MPC-C: cvxpy's constraint data is not in sorted CSC order")  # Clarabel's order
+        p_map = p_upper = p_pattern = None
+        if prog.reduced_P is not None and prog.reduced_P.matrix_data is not None:
+            prog.reduced_P.cache(keep_zeros=False)
+            if prog.reduced_P.problem_data_index is not None:
+                p_idx, p_ptr, _ = prog.reduced_P.problem_data_index
+                col = np.repeat(np.arange(n), np.diff(p_ptr))
+                p_upper = p_idx <= col
+                p_map = sp.csr_array(prog.reduced_P.reduced_mat)
+                p_pattern = (p_idx[p_upper], np.r_[0, np.cumsum(np.bincount(col[p_upper], minlength=n))])
+        return cls(cols={pid: (c, prog.param_id_to_size.get(pid, 1)) for pid, c in prog.param_id_to_col.items()},
+                   n_params=int(prog.total_param_size),
+                   offsets=[i.var_offsets for i in inverse if hasattr(i, "var_offsets")][-1],
+                   q_map=sp.csr_array(prog.q), a_map=sp.csr_array(prog.reduced_A.reduced_mat),
+                   a_pattern=(indices[:nnz], indptr[: n + 1], (m, n)), b_rows=np.asarray(indices[nnz:]),
+                   p_map=p_map, p_upper=p_upper, p_pattern=p_pattern, cones=dims_to_solver_cones(data["dims"]),
+                   settings=chain.solver.parse_solver_opts(False, {**CLARABEL_DEFAULTS, **options}))
+
+    def solve(self, cvx: ConvexProblem, values: dict[str, np.ndarray], memory: dict[Any, Any]) -> tuple[Any, float]:
+        """Clarabel's result for these parameter values, and the problem's objective value.
+
+        The solver is ``memory[self]``, built from this solve's data on first use and updated in place after.
+        """
+        import clarabel
+        import scipy.sparse as sp
+
+        if values.keys() != cvx.params.keys():
+            raise ValueError(f"MPC-C: parameter values for {sorted(values)}, expected {sorted(cvx.params)}")
+        vec = np.zeros(self.n_params + 1)
+        for name, v in values.items():
+            param = cvx.params[name]
+            if v.shape != param.shape:  # what cvxpy's Parameter.value would have checked
+                raise ValueError(f"MPC-C: parameter {name} has shape {v.shape}, expected {param.shape}")
+            c, size = self.cols[param.id]
+            vec[c: c + size] = v.ravel(order="F")
+        vec[self.cols[CONSTANT_ID][0]] = 1.0
+        a_idx, a_ptr, (m, n) = self.a_pattern
+        ab, qd = self.a_map @ vec, self.q_map @ vec
+        a_vals, q, b = -ab[: a_idx.size], qd[:n], np.zeros(m)  # cvxpy's A x + s = b reads -A for Clarabel
+        b[self.b_rows] = ab[a_idx.size:]
+        p_vals = None if self.p_map is None else (self.p_map @ vec)[self.p_upper]
+        solver = memory.get(self)
+        if solver is None or not solver.is_data_update_allowed():  # e.g. presolve turned on in solver_options
+            P = (sp.csc_array((n, n)) if p_vals is None
+                 else sp.csc_array((p_vals, *self.p_pattern), shape=(n, n)))
+            A = sp.csc_array((a_vals, a_idx, a_ptr), shape=(m, n))
+            solver = memory[self] = clarabel.DefaultSolver(P, q, A, b, self.cones, self.settings)
+        else:
+            solver.update(q=q, A=a_vals, b=b, **({} if p_vals is None else {"P": p_vals}))
+        raw = solver.solve()
+        return raw, float(raw.obj_val) + float(qd[n])
+
+
+def solve_convex(cvx: ConvexProblem, values: dict[str, np.ndarray], solver: str, options: dict[str, Any],
+                 warm: bool, memory: dict[Any, Any]) -> tuple[Plan | None, dict[str, Any]]:
+    """Solve for the parameter ``values`` (:meth:`ConvexProblem.values`); ``(None, info)`` unless optimal.
+
+    Clarabel is called through :class:`ClarabelDirect` (one per problem and
+    options; its solvers in the caller's ``memory``), reading the actions and
+    states from the primal vector; an interior-point method, it takes no warm
+    start (``warm`` is for the other solvers).  ``Problem.solve`` would also recover
+    the duals of every constraint and re-evaluate the objective tree, which
+    costs more than the solve itself for this small problem (a profile: 13 of
+    20 ms at K=12).  Other solvers take the standard path.
     """
     if solver.upper() != "CLARABEL":
+        cvx.set(values)
         return _solve_standard(cvx, solver, options, warm)
-    data, chain, inverse = cvx.problem.get_problem_data(solver, enforce_dpp=True)
-    # The solver cache lets Clarabel update the previous solver's data in place (same sparsity)
-    # instead of setting up a new one.
+    key = ("clarabel", tuple(sorted(options.items())))
+    if key not in cvx.cache:
+        cvx.cache[key] = ClarabelDirect.build(cvx, values, options)
+    direct: ClarabelDirect = cvx.cache[key]
     tic = time.perf_counter()
-    raw = chain.solver.solve_via_data(data, True, False, {**CLARABEL_DEFAULTS, **options}, solver_cache=cvx.cache)
+    raw, objective = direct.solve(cvx, values, memory)
     status = str(raw.status)
     # Wall time of the data update and the solve (Clarabel's own solve_time read above the caller's
     # wall clock here, so it is not used).
     info = {"success": status in ("Solved", "AlmostSolved"), "status": status, "iterations": int(raw.iterations),
-            "solver_s": time.perf_counter() - tic}
+            "objective": objective, "solver_s": time.perf_counter() - tic}
     if not info["success"]:
         return None, info
-    # The last reduction that records variable offsets maps the solver's primal vector.
-    offsets = [i.var_offsets for i in inverse if hasattr(i, "var_offsets")][-1]
     z = np.asarray(raw.x)
-    U = z[offsets[cvx.U.id]: offsets[cvx.U.id] + cvx.U.size].reshape(cvx.U.shape, order="F")
-    X = z[offsets[cvx.X.id]: offsets[cvx.X.id] + cvx.X.size].reshape(cvx.X.shape, order="F")
+    o = direct.offsets
+    U = z[o[cvx.U.id]: o[cvx.U.id] + cvx.U.size].reshape(cvx.U.shape, order="F")
+    X = z[o[cvx.X.id]: o[cvx.X.id] + cvx.X.size].reshape(cvx.X.shape, order="F")
     return Plan(U, X[1:]), info
 
 

@@ -159,8 +159,9 @@ class MPCCL(MPCC):
     def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
         cvx = self.convex_problem(win)
         theta, q = self.terminal(terminal_window(win.hour, win.K, self.windows))
-        cvx.set(win, self.building, theta=theta, q=q)
-        return solve_convex(cvx, self.solver, self.solver_options, warm is not None)
+        values = cvx.values(win, self.building, theta=theta, q=q)
+        return solve_convex(cvx, values, self.solver, self.solver_options, warm is not None,
+                            memory=self.day_memory(win))
 
     # --- training through the layer
     def layer(self, K: int, has_limit: bool, nu: float) -> tuple[Any, list[str]]:

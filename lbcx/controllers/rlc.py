@@ -8,9 +8,9 @@ locally by default; ``trainer.ray_address`` attaches to a running cluster
 (``auto`` or ``ray://host:port``), which is how training scales past one machine
 (``num_env_runners`` remote samplers, ``num_envs_per_env_runner`` each).
 A job launched as a Ray task (``hydra/launcher=ray``) finds Ray connected and
-does not start it again: its env runners (none by default: sampling in the
-job's own process) are actors of that cluster, owned by the job and stopped
-with it.
+does not start it again: its env runners (one by default; none,
+``num_env_runners=0``, samples in the job's own process) are actors of that
+cluster, owned by the job and stopped with it.
 
 The test evaluation runs the deterministic (mean) action of the trained
 policy through the same simulator as every other controller.  Curves,
@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
+import gymnasium as gym
 import numpy as np
 import torch
 from tqdm.auto import tqdm
@@ -49,14 +50,17 @@ TRAINER_DEFAULTS: dict[str, Any] = {
     "lambda_": 0.95, "clip_param": 0.2, "entropy_coeff": 0.0, "vf_clip_param": 10.0,
     # The Gaussian policy's initial log standard deviation in the [-1, 1] action space (null:
     # RLlib's, about 0: std 1, so the first episodes act almost at random across the whole box).
+    # -1 learned much slower (TOU K=3, 1 x 8, lr 3e-4: +213% vs OPT after 10 min against +51%).
     "init_log_std": None,
     # PPO learns from reward_scale * (-stage cost): O(1) returns suit its value loss (clipped at
     # vf_clip_param); a day's raw cost is O(1000).  Curves are logged in cost units.
     "reward_scale": 0.01,
-    # scale-out
-    # (one PPO iteration of 4032 steps, TOU K=3, this 2-core machine: 0 runners x 1 env 6.7 s, 1 x 1 6.9 s,
-    # 1 x 8 2.1 s, 1 x 16 2.0 s, 2 x 8 1.8 s; RLlib's per-step overhead is paid once per vector step.
-    # But 2 x 8 learned worse per wall second: +78% vs OPT after 15 min, against +56% with 1 x 1.)
+    # scale-out: num_env_runners remote samplers (0: sample in the driver), num_envs_per_env_runner
+    # environments each, stepped as one gymnasium vector env (RLlib's per-step overhead, which
+    # dwarfs the environment's own 8,500 steps/s, is paid once per vector step).  TOU K=3, lr 3e-4,
+    # this 2-core machine, end to end: 1 x 1 about 6.9 s per 4032-step iteration, +24.8% vs OPT
+    # after 60 min; 1 x 8 (batches of 16 whole days, 4608 steps) about 4.8 s per iteration, yet
+    # +104% / +91% / +88% after 15 / 30 / 60 min (another seed: +49.6% after 15 min).  So 1 x 1 stays.
     "num_env_runners": 1, "num_envs_per_env_runner": 1, "ray_address": None, "num_cpus": None,
     # tracking
     "val_every": 5, "checkpoint_every": 5, "resume_from": None,
@@ -65,14 +69,36 @@ TRAINER_DEFAULTS: dict[str, Any] = {
 ENV_NAME = "lbcx_small_office"
 
 
-def _env_creator(cfg: Mapping[str, Any]) -> Any:
-    import gymnasium as gym
+#: Seed offset between env runners (more than any runner's number of environments).
+RUNNER_SEED_STRIDE = 100_000
 
+
+class RunnerSeed(gym.Wrapper):
+    """Offset the reset seed by the env runner's index.
+
+    RLlib seeds runner ``i`` with ``seed + i`` and its vector env seeds
+    environment ``j`` with that plus ``j``, so runner 1's environment 1 and
+    runner 2's environment 0 would draw the same days.  With the offset every
+    environment of every runner draws its own sequence.
+    """
+
+    def __init__(self, env: gym.Env, worker: int) -> None:
+        super().__init__(env)
+        self.offset = RUNNER_SEED_STRIDE * worker
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        return self.env.reset(seed=None if seed is None else seed + self.offset, options=options)
+
+
+def _env_creator(cfg: Mapping[str, Any]) -> gym.Env:
     from lbcx.envs import SmallOfficeEnv
 
+    worker = int(getattr(cfg, "worker_index", 0) or 0)  # RLlib passes an EnvContext
     cfg = dict(cfg)
     scale = float(cfg.pop("reward_scale", 1.0))
-    env = SmallOfficeEnv(**cfg)
+    env: gym.Env = SmallOfficeEnv(**cfg)
+    if worker:
+        env = RunnerSeed(env, worker)
     return env if scale == 1.0 else gym.wrappers.TransformReward(env, lambda r: scale * r)
 
 
@@ -171,7 +197,8 @@ class RLC(PolicyLearner):
         wall0 = time.perf_counter() - (self.history[-1]["wall_s"] if self.history else 0.0)
         bar = tqdm(desc="RLC iterations", total=c["iterations"], disable=not self.progress, leave=False,
                    initial=len(self.history))
-        while not self._spent(wall0):
+        last = self._spent(wall0)
+        while not last:  # decided once per iteration, so the last iteration is always the validated one
             res = algo.train()
             er = res.get("env_runners", {})
             it = len(self.history)
