@@ -48,6 +48,7 @@ from lbcx.controllers.mpcc import MPCC
 from lbcx.controllers.opt import OPT, build_day_problem
 from lbcx.paper import TRAIN_S, paper_test_s
 from lbcx.simulate import simulate
+from lbcx.training import score
 
 SECTIONS = ("opt", "sim", "mpc", "dpc", "mpccl", "rlc")
 
@@ -256,8 +257,7 @@ def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3) -> list[di
         # policy, and the test of the kept one is the best validation (chosen on the test days).
         rlc.fit(train, None, val=test)
         last = rlc.history[-1]
-        final = last["val/cost_mean"]
-        best = simulate(rlc, test, exp.building, K).daily_cost.mean()
+        final, best = last["val/cost_mean"], score(rlc.history, by_val=True)
         rows.append({"bench": f"RLC {program}", "variant": f"K={K}, {m:g} min", "train_s": round(last["wall_s"], 0),
                      "iterations": len(rlc.history), "env_steps": int(last["env_steps"]),
                      "ppo_env_steps_per_s": round(last["env_steps"] / last["wall_s"]),

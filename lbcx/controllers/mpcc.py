@@ -24,9 +24,12 @@ from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any
 
+import clarabel
 import cvxpy as cp
 import numpy as np
+import scipy.sparse as sp
 from cvxpy.lin_ops.lin_op import CONSTANT_ID
+from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import dims_to_solver_cones
 from cvxpy.settings import PARAM_PROB
 
 from lbcx.building import physics as phy
@@ -237,9 +240,6 @@ class ClarabelDirect:
     @classmethod
     def build(cls, cvx: ConvexProblem, values: dict[str, np.ndarray], options: dict[str, Any]) -> ClarabelDirect:
         """Compile (cvxpy) with ``values`` in the parameters and keep the map."""
-        import scipy.sparse as sp
-        from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import dims_to_solver_cones
-
         cvx.set(values)
         data, chain, inverse = cvx.problem.get_problem_data("CLARABEL", enforce_dpp=True)
         prog = data[PARAM_PROB]
@@ -273,9 +273,6 @@ class ClarabelDirect:
 
         The solver is ``memory[self]``, built from this solve's data on first use and updated in place after.
         """
-        import clarabel
-        import scipy.sparse as sp
-
         if values.keys() != cvx.params.keys():
             raise ValueError(f"MPC-C: parameter values for {sorted(values)}, expected {sorted(cvx.params)}")
         vec = np.zeros(self.n_params + 1)
