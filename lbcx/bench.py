@@ -14,7 +14,8 @@ per day; MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   test time for each lookahead and program, per-solve median and 95th
   percentile, the solver's own reported time over the solve's wall time
   (MPC-C: Clarabel's update and solve), iterations per solve, failures,
-  one-off build time, and the relative error vs OPT on the same days (the
+  one-off build time (MPC: including compiling its functions to C when
+  ``data/compiled/`` does not hold them yet), and the relative error vs OPT on the same days (the
   paper's Figure 7).
 * ``dpc``: DPC trained on TOU with K=3 on the 31 July days: training wall time,
   the learning curve (cost vs episodes and seconds), test relative error vs OPT

@@ -196,3 +196,38 @@ def test_mpc_survives_failing_every_solve(short_tou, building):
     r = simulate(ctrl, short_tou.subset([0]), building, lookahead=4)
     assert ctrl.failures == short_tou.n_steps
     assert np.allclose(r.u[0], building.u_min_power)
+
+
+def test_compiled_mpc_plans_exactly_as_casadis_virtual_machine(short_tou, building):
+    """MPC's FATROP functions as compiled C (the default) give the very same closed loop as CasADi's VM."""
+    compiled = simulate(MPC(building), short_tou, building, lookahead=6)
+    vm = simulate(MPC(building, compile=False), short_tou, building, lookahead=6)
+    assert np.array_equal(compiled.u, vm.u) and np.array_equal(compiled.daily_cost, vm.daily_cost)
+    prob = MPC(building).stage_problem(6, False, 0.0)
+    assert prob.functions and all("External" in str(f) for f in prob.functions.values())
+
+
+def test_compiled_library_is_cached_and_a_missing_compiler_falls_back(tmp_path, monkeypatch, caplog):
+    """The library is built once per source (a second call loads it without compiling); with no compiler or
+    a failing one the functions stay on CasADi's VM, with one warning, and still evaluate the same."""
+    import casadi as ca
+
+    from lbcx import compiled
+
+    monkeypatch.setenv("LBCX_CACHE_DIR", str(tmp_path))
+    x = ca.SX.sym("x", 2)
+    fns = {"sq": ca.Function("sq", [x], [ca.sumsqr(x) + x[0] * x[1]])}
+    first = compiled.compile_functions(fns, "t")
+    (lib,) = (tmp_path / "compiled").glob("t-*.so")
+    assert float(first["sq"]([1.0, 2.0])) == float(fns["sq"]([1.0, 2.0])) == 7.0
+    monkeypatch.setattr(compiled, "_build", lambda *a: pytest.fail("compiled again"))
+    again = compiled.compile_functions(fns, "t")
+    assert float(again["sq"]([3.0, 1.0])) == 13.0 and list((tmp_path / "compiled").glob("t-*.so")) == [lib]
+    monkeypatch.undo()
+    monkeypatch.setenv("LBCX_CACHE_DIR", str(tmp_path))
+    for cc, message in (("no-such-compiler-lbcx", "no C compiler"), ("false", "compiling t-")):
+        monkeypatch.setenv("CC", cc)
+        fns2 = {"sq2": ca.Function("sq2", [x], [ca.sumsqr(x) * 2])}  # another source: not in the cache
+        caplog.clear()
+        out = compiled.compile_functions(fns2, "t")
+        assert out is fns2 and message in caplog.text and "virtual machine" in caplog.text

@@ -12,6 +12,11 @@ solver: fatrop
 # Extra options over lbcx.controllers.mpc.FATROP_OPTS, e.g. {tol: 1e-5}.
 fatrop: {}
 warm_start: true
+# FATROP's NLP functions (objective, constraints and their derivatives) compiled to C once and cached
+# in data/compiled/ (lbcx/compiled.py); false: CasADi's virtual machine.  Same plans to the bit;
+# PC, 3 August days, the two interleaved: K=12 0.91 -> 0.78 s/day, K=48 3.22 -> 2.71.  The first
+# use of a K compiles (K=48: about 14 s); without a C compiler ($CC or cc) it warns and runs uncompiled.
+compile: true
 # Extra IPOPT options over lbcx.controllers.mpc.MPC_IPOPT, e.g. {tol: 1e-8}.
 ipopt: {}
 # Comfort and PC terms as smooth aux-variable squared distances (OPT's form) instead of max(., 0)^2:

@@ -16,6 +16,8 @@ every solve from minimum power, IPOPT cold):
   from) is IPOPT's, and so is the retry of a failed FATROP solve.  FATROP
   keeps state between calls, so every day gets its own solver: a day's plan
   never depends on the other days of the batch, their order or the workers.
+  The days' solvers share one set of NLP functions and derivatives, compiled
+  to C by default (``compile``, :mod:`lbcx.compiled`).
 * ``ipopt``: OPT's multiple-shooting NLP
   (:func:`lbcx.controllers.opt.build_day_problem` with ``n_steps = K``),
   warm-started primal and dual.
@@ -34,6 +36,7 @@ import casadi as ca
 import numpy as np
 
 from lbcx.building.physics import N_ACTIONS, N_ZONES, Building
+from lbcx.compiled import compile_functions
 from lbcx.controllers.opt import (
     DEFAULT_IPOPT,
     DayProblem,
@@ -88,16 +91,21 @@ class StageProblem(StageNLP):
 
     nlp: dict[str, ca.SX]
     opts: dict[str, Any]
+    #: The NLP's functions and derivatives (objective, constraints, gradient, Jacobian, Hessian of
+    #: the Lagrangian), built once and shared by every day's solver; compiled C by default.
+    functions: dict[str, ca.Function]
 
     def new_solver(self) -> ca.Function:
-        """A FATROP solver with its own memory.
+        """A FATROP solver with its own memory, on the shared :attr:`functions`.
 
         FATROP carries state from one call to the next (measured: the same
         problem took 2 or 5 iterations depending on the call before it), so a
         solver shared across days would make a day's plan depend on the other
         days in the batch and on their order.  MPC gives each day its own.
+        CasADi's function cache (``cache``) hands it the derivatives already
+        built, so a new solver costs milliseconds (K=48: 0.04 s instead of 0.11).
         """
-        return ca.nlpsol(f"mpc_{self.n_steps}", "fatrop", self.nlp, self.opts)
+        return ca.nlpsol(f"mpc_{self.n_steps}", "fatrop", self.nlp, {**self.opts, "cache": self.functions})
 
     def pack(self, x0: np.ndarray, u: np.ndarray, y: np.ndarray, x_next: np.ndarray) -> np.ndarray:
         """``z`` from ``x_0 [5]``, actions ``[K, 6]``, aux points ``[K, n_aux]`` and ``x_1..x_K [K, 5]``."""
@@ -119,12 +127,13 @@ class StageProblem(StageNLP):
 
 @lru_cache(maxsize=32)
 def build_stage_problem(building: Building, K: int, has_limit: bool, nu: float, smooth: bool = False,
-                        fatrop: tuple[tuple[str, Any], ...] = ()) -> StageProblem:
+                        fatrop: tuple[tuple[str, Any], ...] = (), compile: bool = False) -> StageProblem:
     """Build (once per K and options, cached) the stage-ordered K-step NLP with FATROP.
 
     ``structure_detection: auto`` reads the stages off the sparsity of the
     constraint Jacobian; every constraint is an equality.  ``smooth``: the aux
     points of :func:`lbcx.controllers.opt.projection_ops` ride with each stage's actions.
+    ``compile``: the NLP's functions as C (:func:`lbcx.compiled.compile_functions`).
     """
     f = stage_functions(building, has_limit, nu, smooth)
     X = [ca.SX.sym(f"x{k}", N_ZONES) for k in range(K + 1)]
@@ -141,9 +150,13 @@ def build_stage_problem(building: Building, K: int, has_limit: bool, nu: float, 
     gg = ca.vertcat(*g)
     opts = {"structure_detection": "auto", "equality": [True] * gg.shape[0], "print_time": False,
             "record_time": True, "fatrop": {**FATROP_OPTS, **dict(fatrop)}}
-    return StageProblem(nlp={"x": ca.vertcat(*z), "p": ca.vertcat(*p), "f": J, "g": gg}, opts=opts, n_steps=K,
-                        has_limit=has_limit, n_aux=f.n_aux, aux_bounds=f.aux_bounds.map(K),
-                        aux_values=f.aux_values.map(K))
+    nlp = {"x": ca.vertcat(*z), "p": ca.vertcat(*p), "f": J, "g": gg}
+    # A first solver generates the derivatives; its function cache is what every day's solver reuses.
+    functions = ca.nlpsol(f"mpc_{K}", "fatrop", nlp, opts).cache()
+    if compile:
+        functions = compile_functions(functions, f"mpc-K{K}{'-pc' if has_limit else ''}{'-smooth' if smooth else ''}")
+    return StageProblem(nlp=nlp, opts=opts, functions=functions, n_steps=K, has_limit=has_limit, n_aux=f.n_aux,
+                        aux_bounds=f.aux_bounds.map(K), aux_values=f.aux_values.map(K))
 
 
 def solve_stage(prob: StageProblem, solver: ca.Function, win: Window, building: Building,
@@ -180,6 +193,8 @@ class MPC(RecedingHorizon):
     ipopt: dict[str, Any] = field(default_factory=dict)
     fatrop: dict[str, Any] = field(default_factory=dict)
     warm_start: bool = True
+    #: FATROP's NLP functions as compiled C, cached on disk (:mod:`lbcx.compiled`): half the time per day.
+    compile: bool = True
     #: Aux-variable form of the comfort and PC terms (see build_day_problem); off: measured slower here.
     smooth: bool = False
     name: str = "mpc"
@@ -194,11 +209,12 @@ class MPC(RecedingHorizon):
     def prepare(self, K: int, has_limit: bool, nu: float) -> None:
         for warm in (False, True):  # IPOPT's (with FATROP: the first solve of a day, and the retries)
             self.problem(K, has_limit, nu, warm)
-        if self.solver == "fatrop":  # the graph and its derivatives; each day's solver is built at its first use
-            self.stage_problem(K, has_limit, nu).new_solver()
+        if self.solver == "fatrop":  # the graph, its derivatives (compiled); each day's solver at its first use
+            self.stage_problem(K, has_limit, nu)
 
     def stage_problem(self, K: int, has_limit: bool, nu: float) -> StageProblem:
-        return build_stage_problem(self.building, K, has_limit, nu, self.smooth, tuple(sorted(self.fatrop.items())))
+        return build_stage_problem(self.building, K, has_limit, nu, self.smooth, tuple(sorted(self.fatrop.items())),
+                                   self.compile)
 
     def problem(self, K: int, has_limit: bool, nu: float, warm: bool) -> DayProblem:
         return build_day_problem(self.building, K, has_limit, nu, self._opts(warm), smooth=self.smooth)
