@@ -61,23 +61,23 @@ def compile_functions(functions: dict[str, ca.Function], name: str) -> dict[str,
     cc = compiler()
     if cc is None:
         log.warning("no C compiler (set CC): %s's CasADi functions run on CasADi's virtual machine, "
-                    "about 2x slower", name)
+                    "about 15%% slower", name)
         return functions
     gen = ca.CodeGenerator("lbcx_nlp.c", {"with_header": False})  # the name must be a C identifier
     for fname in sorted(functions):
         gen.add(functions[fname])
     source = gen.dump()
     key = hashlib.sha256("\n".join([ca.__version__, shlex.join(cc), *FLAGS, source]).encode()).hexdigest()[:16]
-    folder = library_dir()
-    lib = folder / f"{name}-{key}.so"
-    if not lib.exists():
-        try:
+    lib = Path(f"{name}-{key}.so")
+    try:
+        lib = library_dir() / lib.name
+        if not lib.exists():
             _build(cc, source, lib)
-        except (OSError, subprocess.CalledProcessError) as err:
-            detail = getattr(err, "stderr", "") or err
-            log.warning("compiling %s failed (%s): its CasADi functions run on CasADi's virtual machine, "
-                        "about 2x slower", lib.name, str(detail).strip()[-500:])
-            return functions
+    except (OSError, subprocess.CalledProcessError) as err:  # no writable cache, or the compiler failed
+        detail = getattr(err, "stderr", "") or err
+        log.warning("compiling %s failed (%s): its CasADi functions run on CasADi's virtual machine, "
+                    "about 15%% slower", lib, str(detail).strip()[-500:])
+        return functions
     return {fname: ca.external(fname, str(lib)) for fname in functions}
 
 

@@ -224,9 +224,13 @@ def test_compiled_library_is_cached_and_a_missing_compiler_falls_back(tmp_path, 
     again = compiled.compile_functions(fns, "t")
     assert float(again["sq"]([3.0, 1.0])) == 13.0 and list((tmp_path / "compiled").glob("t-*.so")) == [lib]
     monkeypatch.undo()
-    monkeypatch.setenv("LBCX_CACHE_DIR", str(tmp_path))
-    for cc, message in (("no-such-compiler-lbcx", "no C compiler"), ("false", "compiling t-")):
+    blocked = tmp_path / "a-file"
+    blocked.write_text("")
+    for cc, cache, message in (("no-such-compiler-lbcx", tmp_path, "no C compiler"),
+                               ("false", tmp_path, "failed"),  # the compiler exits 1
+                               ("cc", blocked, "failed")):  # no cache folder can be made
         monkeypatch.setenv("CC", cc)
+        monkeypatch.setenv("LBCX_CACHE_DIR", str(cache))
         fns2 = {"sq2": ca.Function("sq2", [x], [ca.sumsqr(x) * 2])}  # another source: not in the cache
         caplog.clear()
         out = compiled.compile_functions(fns2, "t")
