@@ -3,8 +3,11 @@
     python -m lbcx.bench [opt] [sim] [mpc] [--days N] [--programs tou rtp pc] [--lookaheads 3 6 12 24 36 48]
 
 Every time is measured on this machine, one process, unless a column says
-workers.  Targets (issue tracker, 2-core machine, single worker): OPT <= 0.5 s
-per day; MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
+workers.  The ``machine`` rows time a fixed workload (:func:`reference_s`)
+before and after the sections: a shared machine's speed drifts by tens of
+percent from hour to hour, so compare two tables through their references.
+Targets (issue tracker, 2-core machine, single worker): OPT <= 0.5 s per day;
+MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
 
 * ``opt``: OPT per day with one IPOPT start (the default) and with the best of
   three, each also with the days spread over two workers (wall time per day);
@@ -270,6 +273,34 @@ def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3) -> list[di
     return rows
 
 
+def reference_s(repeats: int = 3) -> float:
+    """Seconds for a fixed workload (sparse LDL-like factorisations and a Python loop), best of ``repeats``.
+
+    A shared or throttled machine runs the same code at different speeds from
+    hour to hour (this 2-core one: OPT on the same PC days, same iterations,
+    from 1.25 to 1.9 s per day within a day).  Printed before and after the
+    sections, it says how fast the machine was while they ran, so two tables
+    can be compared: scale each by its reference.
+    """
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import splu
+
+    n = 6000
+    rng = np.random.default_rng(0)
+    bands = [rng.standard_normal(n - abs(k)) for k in range(-20, 21, 4)]
+    A = (sp.diags(bands, list(range(-20, 21, 4)), shape=(n, n)) + 50.0 * sp.eye(n)).tocsc()
+    best = float("inf")
+    for _ in range(repeats):
+        tic = time.perf_counter()
+        for _ in range(60):
+            splu(A).solve(np.ones(n))
+        acc = 0.0
+        for i in range(1_500_000):
+            acc += i * 1e-9
+        best = min(best, time.perf_counter() - tic)
+    return best
+
+
 def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("sections", nargs="*", help=f"any of {', '.join(SECTIONS)} (default: all)")
@@ -286,7 +317,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     sections = args.sections or list(SECTIONS)
     if unknown := sorted(set(sections) - set(SECTIONS)):
         parser.error(f"unknown section(s) {unknown}; expected any of {list(SECTIONS)}")
-    rows: list[dict[str, Any]] = []
+    rows: list[dict[str, Any]] = [{"bench": "machine", "variant": "reference workload, before",
+                                   "reference_s": round(reference_s(), 3)}]
     if "opt" in sections:
         rows += bench_opt(args.programs, args.days)
     if "sim" in sections:
@@ -299,6 +331,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
         rows += bench_mpccl([k for k in args.lookaheads if k <= 12] or [3], epochs=args.mpccl_epochs)
     if "rlc" in sections:
         rows += bench_rlc(args.rlc_minutes)
+    rows.append({"bench": "machine", "variant": "reference workload, after",
+                 "reference_s": round(reference_s(), 3)})
     table = pd.DataFrame(rows)
     with pd.option_context("display.width", 250, "display.max_columns", 30):
         print(table.to_string(index=False))
