@@ -94,6 +94,8 @@ class StageProblem(StageNLP):
     #: The NLP's functions and derivatives (objective, constraints, gradient, Jacobian, Hessian of
     #: the Lagrangian), built once and shared by every day's solver; compiled C by default.
     functions: dict[str, ca.Function]
+    #: ``n_valid -> (lbu, ubu, lbx, ubx)`` of the kinked form (no aux points), read-only, by :func:`solve_stage`.
+    bounds_memo: dict[Any, tuple[np.ndarray, ...]] = field(default_factory=dict, compare=False, repr=False)
 
     def new_solver(self) -> ca.Function:
         """A FATROP solver with its own memory, on the shared :attr:`functions`.
@@ -162,11 +164,19 @@ def build_stage_problem(building: Building, K: int, has_limit: bool, nu: float, 
 def solve_stage(prob: StageProblem, solver: ca.Function, win: Window, building: Building,
                 warm: Plan) -> tuple[Plan | None, dict[str, Any]]:
     """One FATROP solve of ``win`` (``solver``: one of ``prob.new_solver()``) from the shifted plan ``warm``."""
-    lbu, ubu = win.action_bounds(building)
-    u0, x0 = np.clip(warm.u, lbu, ubu), warm.x
     data = (win.price, win.lo, win.hi, win.limit)
     box = prob.aux_box(*data)
-    lbx, ubx = prob.bounds(lbu, ubu, box)
+    if prob.n_aux:
+        lbu, ubu = win.action_bounds(building)
+        lbx, ubx = prob.bounds(lbu, ubu, box)
+    else:  # the bounds depend on the stages left in the day only: built once per n_valid (Python time per step)
+        if win.n_valid not in prob.bounds_memo:  # (the problem is its building's: the key is n_valid alone)
+            arrays = (*win.action_bounds(building), *prob.bounds(*win.action_bounds(building), box))
+            for a in arrays:
+                a.flags.writeable = False
+            prob.bounds_memo[win.n_valid] = arrays
+        lbu, ubu, lbx, ubx = prob.bounds_memo[win.n_valid]
+    u0, x0 = np.clip(warm.u, lbu, ubu), warm.x
     z0 = prob.pack(win.x0, u0, prob.aux_guess(win.x0, u0, x0, win.w, box), x0)
     sol = solver(x0=z0, p=prob.params(win.x0, win.w, *data), lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
     st = solver.stats()
