@@ -96,3 +96,20 @@ def test_env_runners_draw_their_own_days(short_tou, building):
 
     assert days(0, 7) == days(0, 7)  # seeded: repeatable
     assert days(1, 7 + 1 + 1) != days(2, 7 + 2 + 0)  # the same RLlib seed on two runners
+
+
+def test_learning_rate_takes_a_schedule_and_refuses_a_bad_one():
+    """trainer.lr: a number, or RLlib's [[env_steps, lr], ...] from step 0 (annealing); bad ones name the key
+    when the controller is built, before Ray starts; the schedule reaches the PPO config as given."""
+    from lbcx.app import build
+    from lbcx.controllers.rlc import lr_setting
+
+    assert lr_setting(3e-4) == 3e-4
+    assert lr_setting([[0, 3e-4], [1e6, 3e-5]]) == [[0, 3e-4], [1000000, 3e-5]]
+    for bad in ([[5, 3e-4]], [[0, 3e-4], [10, -1.0]], [[0, 1e-3], [10, 1e-4], [5, 1e-5]], [1, 2], "fast"):
+        with pytest.raises(ValueError, match=r"trainer\.lr="):
+            lr_setting(bad)
+    exp = build(compose_config([*TINY, "trainer.lr=[[0,3e-4],[1000,1e-5]]"]))
+    assert exp.controller().algorithm_config(exp.scenario("train")).lr == [[0, 3e-4], [1000, 1e-5]]
+    with pytest.raises(ValueError, match=r"trainer\.lr="):
+        build(compose_config([*TINY, "trainer.lr=[[1,3e-4]]"])).controller()

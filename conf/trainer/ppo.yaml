@@ -3,6 +3,8 @@ name: ppo
 iterations: 50
 env_steps: null
 wall_s: null
+# A number, or RLlib's schedule [[env_steps, lr], ...] from step 0, linear between its points
+# (e.g. [[0, 3.0e-4], [2000000, 3.0e-5]] anneals over about an hour of sampling on this machine).
 lr: 5.0e-5
 # Environment steps per update (14 days of 288 steps) and per SGD minibatch.
 train_batch_size: 4032

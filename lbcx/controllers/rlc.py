@@ -69,6 +69,26 @@ TRAINER_DEFAULTS: dict[str, Any] = {
 ENV_NAME = "lbcx_small_office"
 
 
+def lr_setting(value: Any) -> float | list[list[float]]:
+    """``trainer.lr``: a learning rate, or RLlib's schedule ``[[env_steps, lr], ...]`` from step 0.
+
+    A schedule is interpolated linearly between its points and held after the
+    last (e.g. ``[[0, 3e-4], [3000000, 3e-5]]`` anneals over about an hour of
+    sampling here).
+    """
+    if isinstance(value, (int, float)):
+        return float(value)
+    try:
+        points = [[float(step), float(lr)] for step, lr in value]
+    except (TypeError, ValueError):
+        raise ValueError(f"trainer.lr={value!r}: expected a number or [[env_steps, lr], ...]") from None
+    steps = [p[0] for p in points]
+    if not points or steps[0] != 0 or steps != sorted(steps) or any(lr <= 0 for _, lr in points):
+        raise ValueError(f"trainer.lr={value!r}: a schedule starts at env step 0, its steps increase and "
+                         "its rates are > 0")
+    return [[int(step), lr] for step, lr in points]
+
+
 #: Seed offset between env runners (more than any runner's number of environments).
 RUNNER_SEED_STRIDE = 100_000
 
@@ -112,6 +132,7 @@ class RLC(PolicyLearner):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        lr_setting(self.cfg["lr"])  # a bad schedule fails here, not after Ray has started
         self._module: Any = None  # the policy (RLlib RLModule) used online
         self._algo: Any = None  # the RLlib algorithm while training can continue
         self._best_state: Any = None  # the best policy's weights so far
@@ -147,7 +168,7 @@ class RLC(PolicyLearner):
                 .environment(env=ENV_NAME, env_config=env_cfg)
                 .env_runners(num_env_runners=int(c["num_env_runners"]),
                              num_envs_per_env_runner=int(c["num_envs_per_env_runner"]))
-                .training(lr=float(c["lr"]), train_batch_size_per_learner=int(c["train_batch_size"]),
+                .training(lr=lr_setting(c["lr"]), train_batch_size_per_learner=int(c["train_batch_size"]),
                           minibatch_size=int(c["minibatch_size"]), num_epochs=int(c["num_epochs"]),
                           gamma=float(c["gamma"]), lambda_=float(c["lambda_"]), clip_param=float(c["clip_param"]),
                           entropy_coeff=float(c["entropy_coeff"]), vf_clip_param=float(c["vf_clip_param"]),
