@@ -171,7 +171,8 @@ def solve_stage(prob: StageProblem, solver: ca.Function, win: Window, building: 
         lbx, ubx = prob.bounds(lbu, ubu, box)
     else:  # the bounds depend on the stages left in the day only: built once per n_valid (Python time per step)
         if win.n_valid not in prob.bounds_memo:  # (the problem is its building's: the key is n_valid alone)
-            arrays = (*win.action_bounds(building), *prob.bounds(*win.action_bounds(building), box))
+            lbu, ubu = win.action_bounds(building)
+            arrays = (lbu, ubu, *prob.bounds(lbu, ubu, box))
             for a in arrays:
                 a.flags.writeable = False
             prob.bounds_memo[win.n_valid] = arrays
@@ -203,7 +204,7 @@ class MPC(RecedingHorizon):
     ipopt: dict[str, Any] = field(default_factory=dict)
     fatrop: dict[str, Any] = field(default_factory=dict)
     warm_start: bool = True
-    #: FATROP's NLP functions as compiled C, cached on disk (:mod:`lbcx.compiled`): half the time per day.
+    #: FATROP's NLP functions as compiled C, cached on disk (:mod:`lbcx.compiled`): same plans, 14-16% faster.
     compile: bool = True
     #: Aux-variable form of the comfort and PC terms (see build_day_problem); off: measured slower here.
     smooth: bool = False
