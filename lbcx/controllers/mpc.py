@@ -94,8 +94,8 @@ class StageProblem(StageNLP):
     #: The NLP's functions and derivatives (objective, constraints, gradient, Jacobian, Hessian of
     #: the Lagrangian), built once and shared by every day's solver; compiled C by default.
     functions: dict[str, ca.Function]
-    #: ``n_valid -> (lbu, ubu, lbx, ubx)`` of the kinked form (no aux points), read-only, by :func:`solve_stage`.
-    bounds_memo: dict[Any, tuple[np.ndarray, ...]] = field(default_factory=dict, compare=False, repr=False)
+    #: ``n_valid -> (lbu, ubu, lbx, ubx)`` of the kinked form (no aux points), read-only (:meth:`window_bounds`).
+    _bounds_memo: dict[int, tuple[np.ndarray, ...]] = field(default_factory=dict, compare=False, repr=False)
 
     def new_solver(self) -> ca.Function:
         """A FATROP solver with its own memory, on the shared :attr:`functions`.
@@ -118,6 +118,25 @@ class StageProblem(StageNLP):
         a = N_ACTIONS + self.n_aux
         body = np.asarray(z).ravel()[N_ZONES:].reshape(self.n_steps, a + N_ZONES)
         return body[:, :N_ACTIONS], body[:, N_ACTIONS:a], body[:, a:]
+
+    def window_bounds(self, win: Window, building: Building,
+                      box: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, ...]:
+        """``(lbu, ubu, lbx, ubx)`` of ``win``: its action box and :meth:`bounds`.
+
+        Without aux points they depend on the stages left in the day alone (the
+        problem is its building's), so they are built once per ``n_valid``, not
+        at every step, and handed out read-only.
+        """
+        if self.n_aux:
+            lbu, ubu = win.action_bounds(building)
+            return (lbu, ubu, *self.bounds(lbu, ubu, box))
+        if win.n_valid not in self._bounds_memo:
+            lbu, ubu = win.action_bounds(building)
+            arrays = (lbu, ubu, *self.bounds(lbu, ubu, box))
+            for a in arrays:
+                a.flags.writeable = False
+            self._bounds_memo[win.n_valid] = arrays
+        return self._bounds_memo[win.n_valid]
 
     def bounds(self, lbu: np.ndarray, ubu: np.ndarray,
                box: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -166,17 +185,7 @@ def solve_stage(prob: StageProblem, solver: ca.Function, win: Window, building: 
     """One FATROP solve of ``win`` (``solver``: one of ``prob.new_solver()``) from the shifted plan ``warm``."""
     data = (win.price, win.lo, win.hi, win.limit)
     box = prob.aux_box(*data)
-    if prob.n_aux:
-        lbu, ubu = win.action_bounds(building)
-        lbx, ubx = prob.bounds(lbu, ubu, box)
-    else:  # the bounds depend on the stages left in the day only: built once per n_valid (Python time per step)
-        if win.n_valid not in prob.bounds_memo:  # (the problem is its building's: the key is n_valid alone)
-            lbu, ubu = win.action_bounds(building)
-            arrays = (lbu, ubu, *prob.bounds(lbu, ubu, box))
-            for a in arrays:
-                a.flags.writeable = False
-            prob.bounds_memo[win.n_valid] = arrays
-        lbu, ubu, lbx, ubx = prob.bounds_memo[win.n_valid]
+    lbu, ubu, lbx, ubx = prob.window_bounds(win, building, box)
     u0, x0 = np.clip(warm.u, lbu, ubu), warm.x
     z0 = prob.pack(win.x0, u0, prob.aux_guess(win.x0, u0, x0, win.w, box), x0)
     sol = solver(x0=z0, p=prob.params(win.x0, win.w, *data), lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
