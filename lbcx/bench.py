@@ -228,19 +228,24 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8) -> 
 
 
 #: The RLC benchmark's PPO settings: lr 3e-4 (1 x 1, 15 min, TOU K=3: +51% vs OPT; 1e-3: +139%;
-#: the paper's 5e-5 before reward scaling: +107%) with the trainer's sampling defaults (one env
-#: runner of one environment).  Measured Dec 2026, 1 x 1: +56% at 15 min, +49% at 30 min, +24.8%
-#: at 60 min (target 10%); 1 x 8 with 4608-step batches: +104% / +91% / +88% (best validated:
-#: +103% / +86% / +86%).
+#: the paper's 5e-5 before reward scaling: +107%) with the trainer's other defaults (1 env runner x
+#: 8 environments, grad_clip 0.5, free_log_std).  Measured Dec 2026: +58.5% / +14.8% / +10.4% vs
+#: OPT after 15 / 30 / 60 min (best validated +52.9% / +13.4% / +7.6%; target 10%).  Before the
+#: two stabilisers, 1 x 8: +104% / +91% / +88%; 1 x 1: +56% / +49% / +24.8%.
 RLC_BENCH = ("trainer.lr=3e-4",)
 
 
-def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3) -> list[dict[str, Any]]:
-    """RLC on TOU K=3: environment steps per second, then PPO with the test error at wall-clock milestones."""
+def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3,
+              overrides: tuple[str, ...] = ()) -> list[dict[str, Any]]:
+    """RLC on TOU K=3: environment steps per second, then PPO with the test error at wall-clock milestones.
+
+    ``overrides``: config overrides after the bench's own (e.g. ``trainer.grad_clip=0.5``), to
+    time a trainer variant exactly as the default is timed.
+    """
     from lbcx.envs import SmallOfficeEnv
 
     exp = build(compose_config([f"program={program}", f"lookahead={K}", "progress=false", "controller=rlc",
-                                "trainer.iterations=null", *RLC_BENCH]))
+                                "trainer.iterations=null", *RLC_BENCH, *overrides]))
     train, test = exp.scenario("train"), exp.scenario("test")
     env = SmallOfficeEnv(lookahead=K, scenario=train, building=exp.building)
     env.reset(seed=0)
@@ -262,7 +267,8 @@ def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3) -> list[di
         rlc.fit(train, None, val=test)
         last = rlc.history[-1]
         final, best = last["val/cost_mean"], score(rlc.history, by_val=True)
-        rows.append({"bench": f"RLC {program}", "variant": f"K={K}, {m:g} min", "train_s": round(last["wall_s"], 0),
+        variant = ", ".join([f"K={K}, {m:g} min", *overrides])
+        rows.append({"bench": f"RLC {program}", "variant": variant, "train_s": round(last["wall_s"], 0),
                      "iterations": len(rlc.history), "env_steps": int(last["env_steps"]),
                      "ppo_env_steps_per_s": round(last["env_steps"] / last["wall_s"]),
                      "env_steps_per_s": round(env_sps), "rel_error_vs_opt": round(float(final / opt_cost - 1), 4),
@@ -313,6 +319,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--dpc-epochs", type=int, default=70)
     parser.add_argument("--rlc-minutes", nargs="*", type=float, default=[15, 30, 60],
                         help="RLC wall-clock training milestones (minutes)")
+    parser.add_argument("--rlc-override", nargs="*", default=[],
+                        help="config overrides for the RLC run, e.g. trainer.grad_clip=0.5")
     args = parser.parse_args(argv)
     sections = args.sections or list(SECTIONS)
     if unknown := sorted(set(sections) - set(SECTIONS)):
@@ -330,7 +338,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     if "mpccl" in sections:
         rows += bench_mpccl([k for k in args.lookaheads if k <= 12] or [3], epochs=args.mpccl_epochs)
     if "rlc" in sections:
-        rows += bench_rlc(args.rlc_minutes)
+        rows += bench_rlc(args.rlc_minutes, overrides=tuple(args.rlc_override))
     rows.append({"bench": "machine", "variant": "reference workload, after",
                  "reference_s": round(reference_s(), 3)})
     table = pd.DataFrame(rows)

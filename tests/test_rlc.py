@@ -57,15 +57,17 @@ def test_ppo_sees_scaled_rewards_of_the_same_env(short_tou, building):
 
 
 @pytest.mark.slow
-def test_initial_log_std_reaches_the_learner_and_the_samplers():
-    """trainer.init_log_std sets the policy's starting log std for every state, where PPO learns and samples."""
+@pytest.mark.parametrize("free", [False, True])
+def test_initial_log_std_reaches_the_learner_and_the_samplers(free: bool):
+    """trainer.init_log_std sets the policy's starting log std for every state, where PPO learns and samples,
+    whether the network outputs it per state or learns one vector (free_log_std)."""
     import numpy as np
     import torch
 
     from lbcx.app import build
     from lbcx.controllers.rlc import _set_initial_log_std
 
-    exp = build(compose_config([*TINY, "trainer.iterations=1"]))
+    exp = build(compose_config([*TINY, "trainer.iterations=1", f"trainer.free_log_std={str(free).lower()}"]))
     rlc = exp.controller()
     rlc._ray()
     algo = rlc.algorithm_config(exp.scenario("train")).build_algo()
@@ -75,8 +77,11 @@ def test_initial_log_std_reaches_the_learner_and_the_samplers():
         for module in (algo.get_module(), algo.env_runner_group.foreach_env_runner(lambda r: r.module)[-1]):
             dist = module.forward_inference({"obs": obs})["action_dist_inputs"].detach().numpy()
             assert np.allclose(dist[:, 6:], -1.5)
-        bias = next(iter(algo.learner_group.get_weights().values()))["pi.net.mlp.0.bias"]
-        assert np.allclose(np.asarray(bias)[6:], -1.5)
+        state = next(iter(algo.learner_group.get_weights().values()))
+        if free:
+            assert state["pi.net.mlp.0.bias"].shape == (6,) and np.allclose(state["pi.log_std"], -1.5)
+        else:
+            assert np.allclose(np.asarray(state["pi.net.mlp.0.bias"])[6:], -1.5)
     finally:
         algo.stop()
 
@@ -113,3 +118,21 @@ def test_learning_rate_takes_a_schedule_and_refuses_a_bad_one():
     assert exp.controller().algorithm_config(exp.scenario("train")).lr == [[0, 3e-4], [1000, 1e-5]]
     with pytest.raises(ValueError, match=r"trainer\.lr="):
         build(compose_config([*TINY, "trainer.lr=[[1,3e-4]]"])).controller()
+
+
+def test_ppo_stabilisers_reach_the_config_and_a_bad_clip_is_refused():
+    """trainer.grad_clip / use_kl_loss / free_log_std reach PPO as set (default: clip 0.5, KL penalty, one
+    learned log std; null / false give RLlib's own defaults back); a bad clip names its key."""
+    from lbcx.app import build
+
+    def ppo(*overrides: str):
+        exp = build(compose_config([*TINY, *overrides]))
+        return exp.controller().algorithm_config(exp.scenario("train"))
+
+    default = ppo()
+    assert (default.grad_clip, default.use_kl_loss, default.model_config["free_log_std"]) == (0.5, True, True)
+    rllib = ppo("trainer.grad_clip=null", "trainer.use_kl_loss=false", "trainer.free_log_std=false")
+    assert (rllib.grad_clip, rllib.use_kl_loss, rllib.model_config["free_log_std"]) == (None, False, False)
+    for bad in ("0", "-1", "fast"):
+        with pytest.raises(ValueError, match=r"trainer\.grad_clip="):
+            build(compose_config([*TINY, f"trainer.grad_clip={bad}"])).controller()

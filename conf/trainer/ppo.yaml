@@ -6,8 +6,9 @@ wall_s: null
 # A number, or RLlib's schedule [[env_steps, lr], ...] from step 0, linear between its points
 # (e.g. [[0, 3.0e-4], [2000000, 3.0e-5]] anneals over about an hour of sampling on this machine).
 lr: 5.0e-5
-# Environment steps per update (14 days of 288 steps) and per SGD minibatch.
-train_batch_size: 4032
+# Environment steps per update (16 days of 288 steps: 2 per environment of the 1 x 8 sampling
+# below) and per SGD minibatch.
+train_batch_size: 4608
 minibatch_size: 576
 num_epochs: 10
 gamma: 0.99
@@ -18,16 +19,23 @@ entropy_coeff: 0.0
 # day's return is O(10), not O(1000) (curves stay in cost units).
 vf_clip_param: 10.0
 reward_scale: 0.01
+# Stabilisers of continuous-control PPO (CleanRL's): the gradient's global norm clipped at
+# grad_clip (null: none, RLlib's default) and one learned log std per action (free_log_std; false:
+# the policy network outputs it per state, RLlib's default).  use_kl_loss: PPO's adaptive KL penalty
+# beside the clipped objective (RLlib's default).  TOU K=3, lr 3e-4, 1 x 8, 2-core machine: with
+# these two, +58.5% / +14.8% / +10.4% vs OPT after 15 / 30 / 60 min (best validated +7.6%);
+# without, +104% / +91% / +88%.
+grad_clip: 0.5
+use_kl_loss: true
+free_log_std: true
 # The Gaussian policy's initial log std in the [-1, 1] action space (null: RLlib's, std about 1;
-# -1 learned much slower: +213% vs OPT after 10 min against +51%).
+# -1 learned much slower before the stabilisers: +213% vs OPT after 10 min against +51%).
 init_log_std: null
 # Sampling: 0 runners samples in the driver; N remote runners with M environments each, stepped as
-# one gymnasium vector env (RLlib's per-step overhead is paid once per vector step).  TOU K=3, lr
-# 3e-4, 2-core machine: 1 runner x 1 env about 6.9 s per 4032-step iteration, +24.8% vs OPT after
-# 60 min; 1 x 8 with batches of 16 whole days (train_batch_size 4608) about 4.8 s per iteration,
-# yet +104% / +91% / +88% after 15 / 30 / 60 min (another seed: +49.6% after 15 min).
+# one gymnasium vector env (RLlib's per-step overhead is paid once per vector step).  TOU K=3,
+# 2-core machine: 1 runner x 8 envs about 930-1,060 env steps/s end to end, 1 x 1 about 400-600.
 num_env_runners: 1
-num_envs_per_env_runner: 1
+num_envs_per_env_runner: 8
 # null: start Ray locally (num_cpus: null = all); "auto" or "ray://host:10001" attaches to a cluster.
 ray_address: null
 num_cpus: null

@@ -46,22 +46,30 @@ TRAINER_DEFAULTS: dict[str, Any] = {
     # budget: training stops at the first of these that is reached (null: no limit from it)
     "iterations": 50, "env_steps": None, "wall_s": None,
     # PPO
-    "lr": 5e-5, "train_batch_size": 4032, "minibatch_size": 576, "num_epochs": 10, "gamma": 0.99,
+    # Batches of 16 whole days (2 per environment of the default 1 x 8 sampling), minibatches of 2 days.
+    "lr": 5e-5, "train_batch_size": 4608, "minibatch_size": 576, "num_epochs": 10, "gamma": 0.99,
     "lambda_": 0.95, "clip_param": 0.2, "entropy_coeff": 0.0, "vf_clip_param": 10.0,
+    # Stabilisers of continuous-control PPO (CleanRL's): the gradient's global norm clipped at
+    # grad_clip (null: RLlib's default, none), and one learned log std per action (free_log_std;
+    # false: RLlib's default, a log std output by the policy network per state).  use_kl_loss: PPO's
+    # adaptive KL penalty on top of the clipped objective (RLlib's default, kept).  TOU K=3, lr 3e-4,
+    # 1 x 8, this 2-core machine: with grad_clip 0.5 and free_log_std, +58.5% / +14.8% / +10.4% vs
+    # OPT after 15 / 30 / 60 min (best validated +7.6% at 60); without, +104% / +91% / +88%.
+    "grad_clip": 0.5, "use_kl_loss": True, "free_log_std": True,
     # The Gaussian policy's initial log standard deviation in the [-1, 1] action space (null:
     # RLlib's, about 0: std 1, so the first episodes act almost at random across the whole box).
-    # -1 learned much slower (TOU K=3, 1 x 8, lr 3e-4: +213% vs OPT after 10 min against +51%).
+    # -1 learned much slower (TOU K=3, 1 x 8, lr 3e-4, before the stabilisers: +213% vs OPT after
+    # 10 min against +51%).
     "init_log_std": None,
     # PPO learns from reward_scale * (-stage cost): O(1) returns suit its value loss (clipped at
     # vf_clip_param); a day's raw cost is O(1000).  Curves are logged in cost units.
     "reward_scale": 0.01,
     # scale-out: num_env_runners remote samplers (0: sample in the driver), num_envs_per_env_runner
     # environments each, stepped as one gymnasium vector env (RLlib's per-step overhead, which
-    # dwarfs the environment's own 8,500 steps/s, is paid once per vector step).  TOU K=3, lr 3e-4,
-    # this 2-core machine, end to end: 1 x 1 about 6.9 s per 4032-step iteration, +24.8% vs OPT
-    # after 60 min; 1 x 8 (batches of 16 whole days, 4608 steps) about 4.8 s per iteration, yet
-    # +104% / +91% / +88% after 15 / 30 / 60 min (another seed: +49.6% after 15 min).  So 1 x 1 stays.
-    "num_env_runners": 1, "num_envs_per_env_runner": 1, "ray_address": None, "num_cpus": None,
+    # dwarfs the environment's own 7,000-11,000 steps/s, is paid once per vector step).  TOU K=3,
+    # this 2-core machine, end to end: 1 x 8 about 930-1,060 env steps/s (stabilisers on), 1 x 1
+    # about 400-600 (6.9 s per 4032-step iteration; +24.8% vs OPT after 60 min, before the stabilisers).
+    "num_env_runners": 1, "num_envs_per_env_runner": 8, "ray_address": None, "num_cpus": None,
     # tracking
     "val_every": 5, "checkpoint_every": 5, "resume_from": None,
 }
@@ -133,6 +141,9 @@ class RLC(PolicyLearner):
     def __post_init__(self) -> None:
         super().__post_init__()
         lr_setting(self.cfg["lr"])  # a bad schedule fails here, not after Ray has started
+        clip = self.cfg["grad_clip"]
+        if clip is not None and not (isinstance(clip, (int, float)) and clip > 0):
+            raise ValueError(f"trainer.grad_clip={clip!r}: expected null or a positive number (global norm)")
         self._module: Any = None  # the policy (RLlib RLModule) used online
         self._algo: Any = None  # the RLlib algorithm while training can continue
         self._best_state: Any = None  # the best policy's weights so far
@@ -172,9 +183,11 @@ class RLC(PolicyLearner):
                           minibatch_size=int(c["minibatch_size"]), num_epochs=int(c["num_epochs"]),
                           gamma=float(c["gamma"]), lambda_=float(c["lambda_"]), clip_param=float(c["clip_param"]),
                           entropy_coeff=float(c["entropy_coeff"]), vf_clip_param=float(c["vf_clip_param"]),
-                          use_gae=True)
+                          use_gae=True, use_kl_loss=bool(c["use_kl_loss"]),
+                          grad_clip=None if c["grad_clip"] is None else float(c["grad_clip"]))
                 .rl_module(model_config=DefaultModelConfig(fcnet_hiddens=hidden, head_fcnet_hiddens=[],
-                                                           vf_share_layers=False))
+                                                           vf_share_layers=False,
+                                                           free_log_std=bool(c["free_log_std"])))
                 .debugging(seed=self.seed))
 
     def _restore(self, run_id: str, which: str) -> Any:
@@ -285,10 +298,14 @@ def _set_initial_log_std(algo: Any, value: float) -> None:
     """Start the policy's log standard deviations at ``value`` (all states), on the learner and the samplers.
 
     The policy head's last layer outputs the means, then the log standard deviations (RLlib's
-    diagonal Gaussian); its log-std rows get zero weights and bias ``value``.
+    diagonal Gaussian); its log-std rows get zero weights and bias ``value``.  With
+    ``free_log_std`` the log standard deviations are one learned vector (``pi.log_std``), set to ``value``.
     """
     weights = algo.learner_group.get_weights()
     for state in weights.values():
+        if "pi.log_std" in state:
+            state["pi.log_std"] = np.full_like(np.asarray(state["pi.log_std"]), value)
+            continue
         last = sorted(k for k in state if k.startswith("pi.") and k.endswith(".bias"))[-1]
         bias, kernel = np.array(state[last], copy=True), np.array(state[last[:-4] + "weight"], copy=True)
         if bias.shape != (2 * N_ACTIONS,):
