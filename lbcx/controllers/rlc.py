@@ -97,6 +97,13 @@ def lr_setting(value: Any) -> float | list[list[float]]:
     return [[int(step), lr] for step, lr in points]
 
 
+def grad_clip_setting(value: Any) -> float | None:
+    """``trainer.grad_clip``: the gradient's global-norm limit, or None (no clipping)."""
+    if value is not None and not (isinstance(value, (int, float)) and value > 0):
+        raise ValueError(f"trainer.grad_clip={value!r}: expected null or a positive number (global norm)")
+    return None if value is None else float(value)
+
+
 #: Seed offset between env runners (more than any runner's number of environments).
 RUNNER_SEED_STRIDE = 100_000
 
@@ -140,10 +147,8 @@ class RLC(PolicyLearner):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        lr_setting(self.cfg["lr"])  # a bad schedule fails here, not after Ray has started
-        clip = self.cfg["grad_clip"]
-        if clip is not None and not (isinstance(clip, (int, float)) and clip > 0):
-            raise ValueError(f"trainer.grad_clip={clip!r}: expected null or a positive number (global norm)")
+        lr_setting(self.cfg["lr"])  # bad settings fail here, not after Ray has started
+        grad_clip_setting(self.cfg["grad_clip"])
         self._module: Any = None  # the policy (RLlib RLModule) used online
         self._algo: Any = None  # the RLlib algorithm while training can continue
         self._best_state: Any = None  # the best policy's weights so far
@@ -184,7 +189,7 @@ class RLC(PolicyLearner):
                           gamma=float(c["gamma"]), lambda_=float(c["lambda_"]), clip_param=float(c["clip_param"]),
                           entropy_coeff=float(c["entropy_coeff"]), vf_clip_param=float(c["vf_clip_param"]),
                           use_gae=True, use_kl_loss=bool(c["use_kl_loss"]),
-                          grad_clip=None if c["grad_clip"] is None else float(c["grad_clip"]))
+                          grad_clip=grad_clip_setting(c["grad_clip"]))
                 .rl_module(model_config=DefaultModelConfig(fcnet_hiddens=hidden, head_fcnet_hiddens=[],
                                                            vf_share_layers=False,
                                                            free_log_std=bool(c["free_log_std"])))
