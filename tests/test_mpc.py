@@ -85,15 +85,23 @@ def test_mpc_improves_with_lookahead_and_mpcc_beats_rbc(tou_day, building):
     assert mpcc_cost < rbc_cost
 
 
-def test_mpcc_problem_is_the_physics_twin(short_tou, building):
-    """The cvxpy problem's objective and dynamics are the twin's; at the linearisation point, the exact model's."""
+@pytest.mark.parametrize("program", ["tou", "pc"])
+def test_mpcc_problem_is_the_physics_twin(program, short_tou, inputs, building):
+    """The cvxpy problem's objective and dynamics are the twin's; at the linearisation point, the exact model's.
+
+    PC: the window starts at the 12:30 limit drop, and random plans draw more than 15 kW, so the
+    penalty on the power (affine in the chiller's and the fan's epigraph variables) binds.
+    """
     rng = np.random.default_rng(3)
     K = 6
+    sc = short_tou if program == "tou" else make_scenario(
+        inputs, PC(), select_days("2020-08-03", "2020-08-04"), start_step=150, n_steps=24, T0=24.0)
     x = building.state_from_temps(np.array([23.0, 25.5, 24.0, 26.0, 22.5]))[None].repeat(2, 0)
     u_bar = rng.uniform(building.lb, building.ub, size=(2, 6))
-    obs = short_tou.observe(building, 10, x, u_bar, K)
+    obs = sc.observe(building, 0 if program == "pc" else 10, x, u_bar, K)
     win = window(obs, 0, K)
-    cvx = build_convex_problem(building, K, False, 0.0)
+    nu = float(sc.nu)
+    cvx = build_convex_problem(building, K, win.limit is not None, nu)
     cvx.set(cvx.values(win, building))
     u = rng.uniform(building.lb, building.ub, size=(K, 6))
     u[0] = win.u_prev
@@ -108,14 +116,32 @@ def test_mpcc_problem_is_the_physics_twin(short_tou, building):
     fixed.solve(solver="CLARABEL")
     assert fixed.status == cp.OPTIMAL
     p_total = phy.power_linearized(building, u, win.w, win.u_prev)[2]
-    terms = phy.cost_terms(building, xs[:-1], u, win.w, win.price, win.lo, win.hi, p_total=p_total)
+    terms = phy.cost_terms(building, xs[:-1], u, win.w, win.price, win.lo, win.hi, win.limit, nu, p_total=p_total)
     twin = terms["cost"]
     assert fixed.value == pytest.approx(twin.sum(), rel=1e-7)
     assert terms["comfort_cost"].sum() > 1.0  # some zones outside the band: the comfort aux variables bind
+    if program == "pc":
+        assert terms["pc_cost"].sum() > 1.0
     # Stage 0 is at the linearisation point: exact next state and exact stage cost.
     assert np.allclose(xs[1], phy.step(building, win.x0, u[0], win.w[0]), atol=1e-12)
-    exact0 = phy.stage_cost(building, win.x0, u[0], win.w[0], win.price[0], win.lo[0], win.hi[0])
+    exact0 = phy.stage_cost(building, win.x0, u[0], win.w[0], win.price[0], win.lo[0], win.hi[0],
+                            None if win.limit is None else win.limit[0], nu)
     assert twin[0] == pytest.approx(exact0, rel=1e-12)
+
+
+def test_mpcc_power_is_affine_so_the_pc_penalty_adds_no_cones(building):
+    """The fan's cube becomes cones once per stage, with or without the PC penalty on the power.
+
+    cvxpy writes ``t >= s^3`` as two 3-d second-order cones; before the power was affine in the
+    epigraph variables, the penalty repeated them and took the max(., 0)^2 form (an equality per stage).
+    """
+    K = 6
+    dims = {lim: build_convex_problem(building, K, lim, 10.0).problem.get_problem_data("CLARABEL")[0]["dims"]
+            for lim in (False, True)}
+    for d in dims.values():
+        assert d.soc == [3] * (2 * K)
+        assert d.zero == (K + 1) * 5  # the initial state and the dynamics, nothing else
+    assert dims[True].nonneg - dims[False].nonneg == K  # the penalty: one row per stage (power - z <= limit)
 
 
 @pytest.mark.parametrize(("program", "terminal"), [("tou", None), ("pc", None), ("tou", "quadratic")])

@@ -100,7 +100,8 @@ def _cvxpy_ops() -> Ops:
         sum=cp.sum,
         scale=lambda a, c: cp.multiply(np.asarray(c), a),
         shift=lambda a, c: a + np.asarray(c),
-        relu=cp.pos,
+        # max(a, 0) is a itself when cvxpy knows a >= 0 (an epigraph variable): affine stays affine.
+        relu=lambda a: a if a.is_nonneg() else cp.pos(a),
         expand=lambda a: a,
     )
 

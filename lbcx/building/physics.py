@@ -143,6 +143,11 @@ def total_flow(u: Any, ops: Ops = NUMPY) -> Any:
     return ops.sum(ops.cols(u, 0, N_ZONES))
 
 
+def fan_power(b: Building, u: Any, ops: Ops = NUMPY) -> Any:
+    """Fan power ``k1 sum(m)^3 + k2`` in kW (paper eq. 2), the same in the exact model and the twin."""
+    return b.k1 * total_flow(u, ops) ** 3 + b.k2
+
+
 def power(b: Building, u: Any, w: Any, ops: Ops = NUMPY) -> tuple[Any, Any, Any]:
     """HVAC power in kW: ``(P_chiller, P_fan, P_total)``.
 
@@ -151,7 +156,7 @@ def power(b: Building, u: Any, w: Any, ops: Ops = NUMPY) -> tuple[Any, Any, Any]
     """
     m = total_flow(u, ops)
     p_ch = b.inv_cop * m * ops.relu(ops.col(w, 0) - ops.col(u, N_ZONES))
-    p_fan = b.k1 * m**3 + b.k2
+    p_fan = fan_power(b, u, ops)
     return p_ch, p_fan, p_ch + p_fan
 
 
@@ -244,7 +249,7 @@ def chiller_load_linearized(b: Building, u: Any, w: Any, u_bar: Any, ops: Ops = 
 
 
 def power_linearized(b: Building, u: Any, w: Any, u_bar: Any, ops: Ops = NUMPY,
-                     load: Any = None) -> tuple[Any, Any, Any]:
+                     load: Any = None, fan: Any = None) -> tuple[Any, Any, Any]:
     """Power with the bilinear ``sum(m) (T_oa - T_s)`` linearised around ``u_bar``.
 
     ``P_ch = (1/COP) max(m (T_oa - Ts_bar) - m_bar (T_s - Ts_bar), 0)`` is
@@ -252,13 +257,14 @@ def power_linearized(b: Building, u: Any, w: Any, u_bar: Any, ops: Ops = NUMPY,
     convex for ``m >= 0`` and stays exact.  Equals :func:`power` at ``u_bar``
     (because ``m_bar >= 0``).  ``load`` passes the linearised chiller load in a
     solver's own form (the affine coefficients of :func:`linear_coefficients`);
-    by default it is :func:`chiller_load_linearized`.
+    by default it is :func:`chiller_load_linearized`.  ``fan`` likewise passes
+    the fan power in a solver's own form (an epigraph variable of
+    :func:`fan_power`); by default it is :func:`fan_power`.
     """
     if load is None:
         load = chiller_load_linearized(b, u, w, u_bar, ops)
-    m = total_flow(u, ops)
     p_ch = b.inv_cop * ops.relu(load)
-    p_fan = b.k1 * m**3 + b.k2
+    p_fan = fan_power(b, u, ops) if fan is None else fan
     return p_ch, p_fan, p_ch + p_fan
 
 

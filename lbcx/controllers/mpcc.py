@@ -83,9 +83,10 @@ def projection_ops() -> tuple[Ops, list[cp.Constraint]]:
     equality per entry; this form needs one variable and two inequalities, so the
     K=48 conic problem shrinks from 1445 variables and 2501 rows to 965 and 1781,
     and Clarabel needs fewer iterations (TOU K=48, 3 days: 13.2 against 17.3 mean,
-    same costs to 1e-5).  Only for affine ``v`` (the zone temperatures): the square
-    of a convex ``v`` (the PC penalty's power, with the fan's cube) is not DCP, and
-    those keep ``max(v - hi, 0)^2``.
+    same costs to 1e-5).  Only for affine ``v``: the zone temperatures, and the power
+    of the PC penalty, affine in the epigraph variables of the chiller and the fan
+    (:func:`build_convex_problem`).  The square of a convex ``v`` is not DCP; such a
+    ``v`` keeps ``max(v - hi, 0)^2``.
     """
     cons: list[cp.Constraint] = []
     plain = get_ops("cvxpy")
@@ -138,11 +139,18 @@ def build_convex_problem(building: Building, K: int, has_limit: bool, nu: float,
     # S = max(load, 0) wherever power costs something.
     S = cp.Variable(K, nonneg=True, name="S")
     load = cp.sum(cp.multiply(P["g"], U), axis=1) + P["h"]
+    # Epigraph of the fan's k1 sum(m)^3 + k2 (fan = the fan's power at the optimum, for the same
+    # reason), so that the power is affine in (S, fan): cvxpy built the cube's two cones once per
+    # term holding the power (PC: the energy and the penalty), and the penalty took the large
+    # max(., 0)^2 form.  PC K=48: 1157 variables x 2213 rows -> 1013 x 1781, 16 -> 14 Clarabel
+    # iterations per solve, 2.28 -> 1.56-1.70 s per day (2 days, same costs); TOU unchanged.
+    fan = cp.Variable(K, name="fan")
     cons = [X[0] == P["x0"], X[1:] == X[:-1] @ P["F"].T + U @ P["G"].T + P["c"], P["lbu"] <= U, P["ubu"] >= U,
             load <= S]
     stage = []
     for k in range(K):
-        p_total = phy.power_linearized(building, U[k], None, None, ops, load=S[k])[2]
+        cons.append(fan[k] >= phy.fan_power(building, U[k], get_ops("cvxpy")))
+        p_total = phy.power_linearized(building, U[k], None, None, ops, load=S[k], fan=fan[k])[2]
         stage.append(phy.cost_terms(building, X[k], U[k], None, P["price"][k], P["lo"][k], P["hi"][k],
                                     P["limit"][k] if has_limit else None, nu, ops, p_total=p_total)["cost"])
     objective = cp.sum(cp.hstack(stage))
