@@ -143,9 +143,11 @@ def total_flow(u: Any, ops: Ops = NUMPY) -> Any:
     return ops.sum(ops.cols(u, 0, N_ZONES))
 
 
-def fan_power(b: Building, u: Any, ops: Ops = NUMPY) -> Any:
-    """Fan power ``k1 sum(m)^3 + k2`` in kW (paper eq. 2), the same in the exact model and the twin."""
-    return b.k1 * total_flow(u, ops) ** 3 + b.k2
+def fan_power(b: Building, m: Any) -> Any:
+    """Fan power ``k1 m^3 + k2`` in kW of the total flow ``m = total_flow(u)`` (paper eq. 2), the same
+    in the exact model and the twin.  It takes the flow, not the action, because :func:`power`
+    needs the flow for the chiller too (a casadi graph would otherwise hold the sum twice)."""
+    return b.k1 * m**3 + b.k2
 
 
 def power(b: Building, u: Any, w: Any, ops: Ops = NUMPY) -> tuple[Any, Any, Any]:
@@ -156,7 +158,7 @@ def power(b: Building, u: Any, w: Any, ops: Ops = NUMPY) -> tuple[Any, Any, Any]
     """
     m = total_flow(u, ops)
     p_ch = b.inv_cop * m * ops.relu(ops.col(w, 0) - ops.col(u, N_ZONES))
-    p_fan = fan_power(b, u, ops)
+    p_fan = fan_power(b, m)
     return p_ch, p_fan, p_ch + p_fan
 
 
@@ -264,7 +266,7 @@ def power_linearized(b: Building, u: Any, w: Any, u_bar: Any, ops: Ops = NUMPY,
     if load is None:
         load = chiller_load_linearized(b, u, w, u_bar, ops)
     p_ch = b.inv_cop * ops.relu(load)
-    p_fan = fan_power(b, u, ops) if fan is None else fan
+    p_fan = fan_power(b, total_flow(u, ops)) if fan is None else fan
     return p_ch, p_fan, p_ch + p_fan
 
 

@@ -149,7 +149,7 @@ def build_convex_problem(building: Building, K: int, has_limit: bool, nu: float,
             load <= S]
     stage = []
     for k in range(K):
-        cons.append(fan[k] >= phy.fan_power(building, U[k], get_ops("cvxpy")))
+        cons.append(fan[k] >= phy.fan_power(building, phy.total_flow(U[k], ops)))
         p_total = phy.power_linearized(building, U[k], None, None, ops, load=S[k], fan=fan[k])[2]
         stage.append(phy.cost_terms(building, X[k], U[k], None, P["price"][k], P["lo"][k], P["hi"][k],
                                     P["limit"][k] if has_limit else None, nu, ops, p_total=p_total)["cost"])
