@@ -144,6 +144,25 @@ def test_linear_coefficients_are_the_twin(building):
     assert tub.grad is not None and torch.isfinite(tub.grad).all()
 
 
+def test_linear_pattern_is_each_zone_its_neighbour_its_flow_and_the_supply(building):
+    """F and G are zero off the pattern at every operating point (also the box's corners), nonzero on it."""
+    (fr, fc), (gr, gc) = phy.linear_pattern(building)
+    zones = list(range(5))
+    assert {*zip(fr, fc, strict=True)} == {(z, z) for z in zones} | {(z, building.neighbor[z]) for z in zones}
+    assert {*zip(gr, gc, strict=True)} == {(z, z) for z in zones} | {(z, 5) for z in zones}
+    rng = np.random.default_rng(11)
+    points = [(building.lb, np.full(5, 18.0)), (building.ub, np.full(5, 30.0)),
+              (building.u_min_power, np.full(5, 22.0))]
+    points += [(rng.uniform(building.lb, building.ub), rng.uniform(15, 35, 5)) for _ in range(20)]
+    for u_bar, T_bar in points:
+        w = np.c_[rng.uniform(15, 35, (2, 1)), rng.uniform(0, 4, (2, 5))]
+        F, G, *_ = phy.linear_coefficients(building, u_bar, T_bar, w)
+        on_F, on_G = np.zeros((5, 5), bool), np.zeros((5, 6), bool)
+        on_F[fr, fc], on_G[gr, gc] = True, True
+        assert np.all(F[~on_F] == 0.0) and np.all(G[~on_G] == 0.0)
+        assert np.all(F[on_F] != 0.0) and np.all(G[on_G] != 0.0)
+
+
 def test_building_rejects_bad_bounds(model):
     with pytest.raises(ValueError, match="u_min > u_max for T_supply"):
         phy.Building.from_model(model, u_min=[0.22] * 4 + [0.32, 17.0])

@@ -10,7 +10,7 @@ import pytest
 from lbcx.app import compose_config
 from lbcx.building import physics as phy
 from lbcx.controllers.mpc import MPC
-from lbcx.controllers.mpcc import MPCC, build_convex_problem, solve_convex
+from lbcx.controllers.mpcc import MPCC, build_convex_problem, solve_convex, sparse_values
 from lbcx.controllers.opt import OPT
 from lbcx.controllers.rbc import RBC
 from lbcx.controllers.receding import Plan, RecedingHorizon, window
@@ -144,6 +144,22 @@ def test_mpcc_power_is_affine_so_the_pc_penalty_adds_no_cones(building):
     assert dims[True].nonneg - dims[False].nonneg == K  # the penalty: one row per stage (power - z <= limit)
 
 
+def test_mpcc_dynamics_hold_only_the_physics_nonzeros(building):
+    """The compiled dynamics rows hold x_{k+1}'s identity and F's and G's two nonzeros per zone, no zeros.
+
+    A dense F [5, 5] and G [5, 6] put 25 + 30 entries per stage into the constraint matrix, 35 of
+    them always 0, which Clarabel factorised at every iteration.
+    """
+    K = 6
+    cvx = build_convex_problem(building, K, False, 10.0)
+    data = cvx.problem.get_problem_data("CLARABEL")[0]
+    eq = data["A"].tocsr()[: data["dims"].zero]
+    assert eq.shape[0] == (K + 1) * 5
+    assert eq.nnz == 5 + K * (5 + 10 + 10)
+    with pytest.raises(RuntimeError, match=r"F has nonzeros outside physics\.linear_pattern"):
+        sparse_values(np.ones((5, 5)), building, "F")
+
+
 @pytest.mark.parametrize(("program", "terminal"), [("tou", None), ("pc", None), ("tou", "quadratic")])
 def test_mpcc_direct_clarabel_path_is_cvxpys_solve(program, terminal, inputs, building):
     """MPC-C's hand-applied parameter map and in-place Clarabel updates give cvxpy's own solution,
@@ -166,7 +182,9 @@ def test_mpcc_direct_clarabel_path_is_cvxpys_solve(program, terminal, inputs, bu
         assert info["objective"] == pytest.approx(cvx.problem.value, rel=1e-6)
         # The plan read off the primal vector obeys the window's linearised dynamics and the box.
         xs = np.vstack([values["x0"], plan.x])
-        assert np.allclose(xs[1:], xs[:-1] @ values["F"].T + plan.u @ values["G"].T + values["c"], atol=1e-6)
+        w = window(obs, day, K)
+        F, G, c, *_ = phy.linear_coefficients(building, w.u_prev, w.T0, w.w)
+        assert np.allclose(xs[1:], xs[:-1] @ F.T + plan.u @ G.T + c, atol=1e-6)
         assert np.all(plan.u >= values["lbu"] - 1e-6) and np.all(plan.u <= values["ubu"] + 1e-6)
 
 

@@ -20,6 +20,7 @@ Arrays: actions ``u = [m_1..m_5, T_supply]`` and exogenous inputs
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -296,6 +297,31 @@ def linear_coefficients(b: Building, u_bar: Any, T_bar: Any, w: Any,
     h = load[0]
     g = _swap(load[1 + N_ZONES:] - h)  # [..., K, 6]
     return F, G, c, g, h
+
+
+@lru_cache(maxsize=8)
+def linear_pattern(b: Building) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """Where :func:`linear_coefficients`' ``F`` and ``G`` can be nonzero: ``(rows, cols)`` of each.
+
+    A zone's next state depends on its own and its neighbour's temperature, its
+    own flow and the supply temperature, so ``F`` and ``G`` have two nonzeros
+    per row of their 25 and 30 entries.  A solver that is told so builds a far
+    sparser problem (MPC-C's KKT system).  The pattern is read off the physics
+    itself rather than restated: an entry whose input does not reach its output
+    is computed from bitwise the same numbers at the origin and at the unit
+    vector, so it is exactly 0.0 at every operating point; the union over a few
+    random points catches every entry that is not.
+    """
+    rng = np.random.default_rng(0)
+    lb, ub = np.array(b.u_min), np.array(b.u_max)
+    nz_F = np.zeros((N_ZONES, N_ZONES), dtype=bool)
+    nz_G = np.zeros((N_ZONES, N_ACTIONS), dtype=bool)
+    for _ in range(3):
+        F, G, *_ = linear_coefficients(b, rng.uniform(lb, ub), rng.uniform(18.0, 30.0, N_ZONES),
+                                       rng.uniform(0.0, 40.0, (1, N_EXO)))
+        nz_F |= F != 0.0
+        nz_G |= G != 0.0
+    return np.nonzero(nz_F), np.nonzero(nz_G)
 
 
 def _swap(a: Any) -> Any:

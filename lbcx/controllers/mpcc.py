@@ -56,7 +56,8 @@ class ConvexProblem:
         """One window's numbers for the parameters, by name."""
         F, G, c, g, h = phy.linear_coefficients(building, win.u_prev, win.T0, win.w)
         lbu, ubu = win.action_bounds(building)
-        values = {"x0": win.x0, "F": F, "G": G, "c": c, "g": g, "h": h,
+        values = {"x0": win.x0, "F": sparse_values(F, building, "F"), "G": sparse_values(G, building, "G"),
+                  "c": c, "g": g, "h": h,
                   # The planner's price must be >= 0 for the problem to stay convex (DAP and TOU are).
                   "price": np.maximum(win.price, 0.0), "lo": win.lo, "hi": win.hi, "lbu": lbu, "ubu": ubu}
         if win.limit is not None:
@@ -71,6 +72,32 @@ class ConvexProblem:
         """Write :meth:`values` into the cvxpy parameters (cvxpy's own solve path; compiling)."""
         for k, v in values.items():
             self.params[k].value = v
+
+
+def sparse_values(M: Any, building: Building, name: str) -> Any:
+    """The entries of ``F [..., 5, 5]`` or ``G [..., 5, 6]`` on :func:`~lbcx.building.physics.linear_pattern`,
+    the values of the problem's parameter ``name`` (numpy or torch, leading batch axes allowed)."""
+    rows, cols = phy.linear_pattern(building)[0 if name == "F" else 1]
+    if isinstance(M, np.ndarray):
+        off = M.copy()
+        off[..., rows, cols] = 0.0
+        if off.any():  # the pattern is the physics' own; this is a modelling error, not a user error
+            raise RuntimeError(f"MPC-C: {name} has nonzeros outside physics.linear_pattern")
+    return M[..., rows, cols]
+
+
+def sparse_product(V: cp.Expression, vals: cp.Parameter, pattern: tuple[np.ndarray, np.ndarray],
+                   n_out: int) -> cp.Expression:
+    """``V @ M.T`` for the ``M`` with the entries ``vals`` at ``pattern = (rows, cols)`` and zeros elsewhere.
+
+    Written on the nonzeros only, so the compiled problem holds no structural zeros: with
+    dense 5x5 and 5x6 parameters, K=48 had 5,861 constraint entries, 1,680 of them always 0,
+    and Clarabel's factorisations paid for them (about 10% of a solve, same iterations).
+    """
+    rows, cols = pattern
+    gather = np.zeros((rows.size, n_out))
+    gather[np.arange(rows.size), rows] = 1.0
+    return cp.multiply(V[:, cols], cp.reshape(vals, (1, rows.size), order="F")) @ gather
 
 
 def projection_ops() -> tuple[Ops, list[cp.Constraint]]:
@@ -113,10 +140,12 @@ def build_convex_problem(building: Building, K: int, has_limit: bool, nu: float,
     if terminal not in (None, "linear", "quadratic"):
         raise ValueError(f"controller.form={terminal!r}: expected linear or quadratic")
     ops, aux_bounds = projection_ops()
+    pat_F, pat_G = phy.linear_pattern(building)
     P = {
         "x0": cp.Parameter(N_ZONES, name="x0"),
-        "F": cp.Parameter((N_ZONES, N_ZONES), name="F"),
-        "G": cp.Parameter((N_ZONES, N_ACTIONS), name="G"),
+        # The nonzeros of the dynamics' F [5, 5] and G [5, 6] (physics.linear_pattern; sparse_values).
+        "F": cp.Parameter(pat_F[0].size, name="F"),
+        "G": cp.Parameter(pat_G[0].size, name="G"),
         "c": cp.Parameter((K, N_ZONES), name="c"),
         "g": cp.Parameter((K, N_ACTIONS), name="g"),
         "h": cp.Parameter(K, name="h"),
@@ -145,8 +174,8 @@ def build_convex_problem(building: Building, K: int, has_limit: bool, nu: float,
     # max(., 0)^2 form.  PC K=48: 1157 variables x 2213 rows -> 1013 x 1781, 16 -> 14 Clarabel
     # iterations per solve, 2.28 -> 1.56-1.70 s per day (2 days, same costs); TOU unchanged.
     fan = cp.Variable(K, name="fan")
-    cons = [X[0] == P["x0"], X[1:] == X[:-1] @ P["F"].T + U @ P["G"].T + P["c"], P["lbu"] <= U, P["ubu"] >= U,
-            load <= S]
+    dynamics = sparse_product(X[:-1], P["F"], pat_F, N_ZONES) + sparse_product(U, P["G"], pat_G, N_ZONES) + P["c"]
+    cons = [X[0] == P["x0"], X[1:] == dynamics, P["lbu"] <= U, P["ubu"] >= U, load <= S]
     stage = []
     for k in range(K):
         cons.append(fan[k] >= phy.fan_power(building, phy.total_flow(U[k], ops)))

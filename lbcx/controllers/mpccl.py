@@ -40,7 +40,7 @@ from lbcx import training
 from lbcx.building import physics as phy
 from lbcx.building.backends import get_ops
 from lbcx.building.physics import N_ZONES
-from lbcx.controllers.mpcc import MPCC, build_convex_problem, solve_convex
+from lbcx.controllers.mpcc import MPCC, build_convex_problem, solve_convex, sparse_values
 from lbcx.controllers.receding import Plan, Window, padded, window
 from lbcx.scenario import Scenario
 
@@ -211,7 +211,8 @@ class MPCCL(MPCC):
         for t in range(h.w.shape[1]):
             T = phy.temps(b, x, ops)
             F, G, c, g, hh = phy.linear_coefficients(b, u_prev, T, h.hw[t], ops)
-            vals = {"x0": x, "F": F, "G": G, "c": c, "g": g, "h": hh, "price": h.hprice[t], "lo": h.hlo[t],
+            vals = {"x0": x, "F": sparse_values(F, b, "F"), "G": sparse_values(G, b, "G"), "c": c, "g": g,
+                    "h": hh, "price": h.hprice[t], "lo": h.hlo[t],
                     "hi": h.hhi[t], "lbu": h.lbu[t], "ubu": h.ubu[t], "theta": self.theta[h.j[t]],
                     "limit": None if h.hlimit is None else h.hlimit[t],
                     "q": torch.nn.functional.softplus(self.q_raw[h.j[t]])}
