@@ -198,6 +198,25 @@ def test_padding_past_the_end_of_the_day(short_tou, building):
     assert np.all(win.price[2:] == 0) and np.all(win.lo[2:] < 0) and np.all(win.hi[2:] > 50)
 
 
+def test_mpcc_plans_the_day_end_over_a_shorter_horizon_with_the_same_optimum(short_tou, building):
+    """10 steps before the end of the day, MPC-C (K=48) plans over 12 stages: the padded K=48 problem's optimum."""
+    ctrl = MPCC(building)
+    ctrl.reset(short_tou)
+    assert ctrl.sizes(48) == [48, 24, 12, 6, 3] and ctrl.sizes(36) == [36, 18, 9, 4] and ctrl.sizes(5) == [5]
+    x = building.state_from_temps(np.array([[23.0, 25.5, 24.0, 26.0, 22.5]] * 2))
+    obs = short_tou.observe(building, short_tou.n_steps - 10, x, np.tile(building.u_min_power, (2, 1)), 48)
+    win = window(obs, 0, 48)
+    plan, info = ctrl.solve(win, None)
+    assert info["success"] and plan.u.shape == (12, 6)
+    full = build_convex_problem(building, 48, False, float(short_tou.nu))
+    full_plan, full_info = solve_convex(full, full.values(win, building), "CLARABEL", {}, False, {})
+    assert full_info["success"] and full_plan.u.shape == (48, 6)
+    assert info["objective"] == pytest.approx(full_info["objective"], rel=1e-7)
+    assert np.allclose(plan.u[:10], full_plan.u[:10], atol=1e-5)
+    with pytest.raises(ValueError, match="head"):
+        win.head(9)
+
+
 class Failing(RecedingHorizon):
     """Solves once, then always fails: exercises the fallback."""
 

@@ -206,8 +206,24 @@ class MPCC(RecedingHorizon):
     #: Per day of the batch, its Clarabel solvers (:class:`ClarabelDirect`); emptied by ``reset``.
     _memory: dict[int, dict[Any, Any]] = field(default_factory=dict, init=False, repr=False)
 
+    def sizes(self, K: int) -> list[int]:
+        """The horizons planned over: ``K``, and near the end of the day ``K/2, K/4, ...`` (down to 3).
+
+        A window with fewer than ``K`` stages left in the day plans over the shortest of them that
+        holds those stages.  Its padded stages cost nothing and their actions are pinned, so the
+        optimum is the same (:mod:`lbcx.controllers.receding`), and Clarabel's time per solve is
+        about linear in the stages.  Not with a terminal cost (MPC-CL), which values the state
+        after the K-th stage.
+        """
+        out = [K]
+        while self.terminal_form is None and out[-1] // 2 >= 3:
+            out.append(out[-1] // 2)
+        return out
+
     def prepare(self, K: int, has_limit: bool, nu: float) -> None:
-        build_convex_problem(self.building, K, has_limit, nu, self.terminal_form).problem.get_problem_data(self.solver)
+        for k in self.sizes(K):
+            build_convex_problem(self.building, k, has_limit, nu, self.terminal_form).problem.get_problem_data(
+                self.solver)
 
     def convex_problem(self, win: Window) -> ConvexProblem:
         return build_convex_problem(self.building, win.K, win.limit is not None, self._nu, self.terminal_form)
@@ -225,9 +241,10 @@ class MPCC(RecedingHorizon):
         return self._memory.setdefault(win.day, {})
 
     def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
+        win = win.head(min(k for k in self.sizes(win.K) if k >= win.n_valid))
         cvx = self.convex_problem(win)
-        return solve_convex(cvx, cvx.values(win, self.building), self.solver, self.solver_options, warm is not None,
-                            memory=self.day_memory(win))
+        return solve_convex(cvx, cvx.values(win, self.building), self.solver, self.solver_options,
+                            warm is not None and warm.u.shape[0] == win.K, memory=self.day_memory(win))
 
 
 #: Clarabel settings under the user's ``solver_options``.  Iterative refinement of each KKT solve

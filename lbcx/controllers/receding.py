@@ -7,7 +7,9 @@ To keep *one* parametric problem per K, built once and reused for every step
 and day, the problem always has K stages; the stages past the end of the day
 are padded: their actions are pinned to minimum power by the bounds and their
 cost is zero (price 0, a comfort band wide open, no power limit), so they
-change neither the optimum nor its cost.
+change neither the optimum nor its cost.  (Which is also why a controller may
+drop padding it does not need: MPC-C plans the day's last windows over K/2,
+K/4, ... stages, :meth:`Window.head`.)
 
 A solve that fails or does not converge never crashes the day and never
 passes silently: it is counted (``failures``, logged as
@@ -18,7 +20,7 @@ previous plan, or the safe minimum-power action when it has none.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -51,6 +53,13 @@ class Window:
     @property
     def K(self) -> int:
         return self.w.shape[0]
+
+    def head(self, k: int) -> Window:
+        """The first ``k`` stages; for ``k >= n_valid`` the same problem with less of its padding."""
+        if not self.n_valid <= k <= self.K:
+            raise ValueError(f"head({k}) of a window with {self.n_valid} valid stages of {self.K}")
+        return replace(self, w=self.w[:k], price=self.price[:k], lo=self.lo[:k], hi=self.hi[:k],
+                       limit=None if self.limit is None else self.limit[:k])
 
     def action_bounds(self, building: Building) -> tuple[np.ndarray, np.ndarray]:
         """``[K, 6]`` lower and upper action bounds; padded stages pinned to minimum power."""
