@@ -325,7 +325,8 @@ class ClarabelDirect:
     def solve(self, cvx: ConvexProblem, values: dict[str, np.ndarray], memory: dict[Any, Any]) -> tuple[Any, float]:
         """Clarabel's result for these parameter values, and the problem's objective value.
 
-        The solver is ``memory[self]``, built from this solve's data on first use and updated in place after.
+        ``memory[self]`` holds the solver, built from this solve's data on first use and updated in place after,
+        and the data it was last given.
         """
         if values.keys() != cvx.params.keys():
             raise ValueError(f"MPC-C: parameter values for {sorted(values)}, expected {sorted(cvx.params)}")
@@ -342,14 +343,24 @@ class ClarabelDirect:
         a_vals, q, b = -ab[: a_idx.size], qd[:n], np.zeros(m)  # cvxpy's A x + s = b reads -A for Clarabel
         b[self.b_rows] = ab[a_idx.size:]
         p_vals = None if self.p_map is None else (self.p_map @ vec)[self.p_upper]
-        solver = memory.get(self)
+        data = {"q": q, "A": a_vals, "b": b, **({} if p_vals is None else {"P": p_vals})}
+        solver, sent = memory.get(self, (None, {}))
         if solver is None or not solver.is_data_update_allowed():  # e.g. presolve turned on in solver_options
             P = (sp.csc_array((n, n)) if p_vals is None
                  else sp.csc_array((p_vals, *self.p_pattern), shape=(n, n)))
             A = sp.csc_array((a_vals, a_idx, a_ptr), shape=(m, n))
-            solver = memory[self] = clarabel.DefaultSolver(P, q, A, b, self.cones, self.settings)
+            solver = clarabel.DefaultSolver(P, q, A, b, self.cones, self.settings)
         else:
-            solver.update(q=q, A=a_vals, b=b, **({} if p_vals is None else {"P": p_vals}))
+            # Only the entries that changed since the last solve, as Python lists: Clarabel's binding
+            # reads a numpy array element by element (about 400 us for all of K=48's data, 10% of a
+            # solve), and a step changes about a third of the entries (the linearisation's).
+            changed = {}
+            for key, new in data.items():
+                idx = np.flatnonzero(new != sent[key])
+                if idx.size:
+                    changed[key] = (idx.tolist(), new[idx].tolist())
+            solver.update(**changed)
+        memory[self] = (solver, data)
         raw = solver.solve()
         return raw, float(raw.obj_val) + float(qd[n])
 
