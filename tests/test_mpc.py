@@ -199,8 +199,13 @@ def test_padding_past_the_end_of_the_day(short_tou, building):
 
 
 def test_mpcc_plans_the_day_end_over_a_shorter_horizon_with_the_same_optimum(short_tou, building):
-    """10 steps before the end of the day, MPC-C (K=48) plans over 12 stages: the padded K=48 problem's optimum."""
-    ctrl = MPCC(building)
+    """10 steps before the end of the day, MPC-C (K=48) plans over 12 stages: the padded K=48 problem's optimum.
+
+    Both solved to 1e-9 (the default 1e-7 leaves the plan's supply temperature loose by 4e-4: the
+    optimum is flat along it).
+    """
+    tight = {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9}
+    ctrl = MPCC(building, solver_options=tight)
     ctrl.reset(short_tou)
     assert ctrl.sizes(48) == [48, 24, 12, 6, 3] and ctrl.sizes(36) == [36, 18, 9, 4] and ctrl.sizes(5) == [5]
     x = building.state_from_temps(np.array([[23.0, 25.5, 24.0, 26.0, 22.5]] * 2))
@@ -209,7 +214,7 @@ def test_mpcc_plans_the_day_end_over_a_shorter_horizon_with_the_same_optimum(sho
     plan, info = ctrl.solve(win, None)
     assert info["success"] and plan.u.shape == (12, 6)
     full = build_convex_problem(building, 48, False, float(short_tou.nu))
-    full_plan, full_info = solve_convex(full, full.values(win, building), "CLARABEL", {}, False, {})
+    full_plan, full_info = solve_convex(full, full.values(win, building), "CLARABEL", tight, False, {})
     assert full_info["success"] and full_plan.u.shape == (48, 6)
     assert info["objective"] == pytest.approx(full_info["objective"], rel=1e-7)
     assert np.allclose(plan.u[:10], full_plan.u[:10], atol=1e-5)

@@ -253,11 +253,13 @@ class MPCC(RecedingHorizon):
 #: again, same iterations and costs.  TOU K=48, 3 days, with :func:`projection_ops`: 6.8 s per day
 #: before both changes and the smaller form, 2.8 s after (refinement off alone: 4.0-4.7 s).
 #: Presolve off and structural zeros kept are also what in-place data updates need.  Tolerances
-#: stay Clarabel's (1e-8): 1e-6 took 11.7 instead of 13.4 iterations per solve (8% less time, TOU
-#: K=48, 3 days), but moved a closed loop by 1.4e-4 of its cost (degenerate stages), away from
-#: MPC-CL's training layer, which solves the same problem at 1e-8.
+#: (gap and feasibility) 1e-7 instead of Clarabel's 1e-8: one iteration less per solve (K=48, 6
+#: test days: TOU 13.3 -> 12.5, RTP 12.9 -> 12.1, PC 14.0 -> 13.1; 5-12% less time).  The closed
+#: loop is not more exact at 1e-8: on one TOU day its cost moves by +2.5 at 1e-9 and by -5.1 at
+#: 1e-7 (of 800; a plan that flips between near-equal optima), on the others by under 1e-4 either way.
 CLARABEL_DEFAULTS: dict[str, Any] = {"iterative_refinement_enable": False, "presolve_enable": False,
-                                     "input_sparse_dropzeros": False}
+                                     "input_sparse_dropzeros": False,
+                                     "tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7}
 
 
 @dataclass(eq=False)  # hashed by identity: the key of its solvers in a memory
