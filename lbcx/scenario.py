@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 import pandas as pd
@@ -73,6 +74,11 @@ class Scenario:
     def n_steps(self) -> int:
         return self.w.shape[1]
 
+    @cached_property
+    def hours(self) -> np.ndarray:
+        """``[N]`` time of day of each step (h); read at every step, where indexing ``times`` costs 0.1 ms."""
+        return np.asarray(self.times.hour + self.times.minute / 60.0, dtype=float)
+
     def subset(self, idx: Sequence[int] | np.ndarray) -> Scenario:
         """The scenario restricted to days ``idx`` (in that order)."""
         idx = np.asarray(idx, dtype=int)
@@ -94,7 +100,7 @@ class Scenario:
             limit=None if self.limit is None else self.limit[:, sl],
             band_lo=self.band_lo[sl], band_hi=self.band_hi[sl],
             lookahead=lookahead, n_steps=self.n_steps,
-            hour=self.times[t].hour + self.times[t].minute / 60.0,
+            hour=float(self.hours[t]),
         )
 
 
