@@ -77,7 +77,9 @@ class Scenario:
     @cached_property
     def hours(self) -> np.ndarray:
         """``[N]`` time of day of each step (h); read at every step, where indexing ``times`` costs 0.1 ms."""
-        return np.asarray(self.times.hour + self.times.minute / 60.0, dtype=float)
+        hours = np.asarray(self.times.hour + self.times.minute / 60.0, dtype=float)
+        hours.flags.writeable = False
+        return hours
 
     def subset(self, idx: Sequence[int] | np.ndarray) -> Scenario:
         """The scenario restricted to days ``idx`` (in that order)."""

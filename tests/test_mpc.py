@@ -198,22 +198,37 @@ def test_padding_past_the_end_of_the_day(short_tou, building):
     assert np.all(win.price[2:] == 0) and np.all(win.lo[2:] < 0) and np.all(win.hi[2:] > 50)
 
 
-def test_mpcc_plans_the_day_end_over_a_shorter_horizon_with_the_same_optimum(short_tou, building):
+def test_mpcc_solves_the_same_window_twice(short_tou, building):
+    """A repeat solve on identical data sends Clarabel no update (its binding panics on an empty one)."""
+    ctrl = MPCC(building, horizon=12)
+    ctrl.reset(short_tou)
+    x = building.state_from_temps(short_tou.T0)
+    obs = short_tou.observe(building, 5, x, np.tile(building.u_min_power, (2, 1)), 12)
+    first, second = ctrl.act(obs), ctrl.act(obs)
+    assert ctrl.failures == 0 and np.allclose(first, second, atol=1e-9)
+
+
+@pytest.mark.parametrize("program", ["tou", "pc"])
+def test_mpcc_plans_the_day_end_over_a_shorter_horizon_with_the_same_optimum(program, short_tou, inputs, building):
     """10 steps before the end of the day, MPC-C (K=48) plans over 12 stages: the padded K=48 problem's optimum.
 
+    PC: the 10 stages lie under the 15 kW limit, and the padding's open limit must not bind either.
     Both solved to 1e-9 (the default 1e-7 leaves the plan's supply temperature loose by 4e-4: the
     optimum is flat along it).
     """
+    sc = short_tou if program == "tou" else make_scenario(
+        inputs, PC(), select_days("2020-08-03", "2020-08-04"), start_step=150, n_steps=24, T0=24.0)
     tight = {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9}
     ctrl = MPCC(building, solver_options=tight)
-    ctrl.reset(short_tou)
+    ctrl.reset(sc)
     assert ctrl.sizes(48) == [48, 24, 12, 6, 3] and ctrl.sizes(36) == [36, 18, 9, 4] and ctrl.sizes(5) == [5]
     x = building.state_from_temps(np.array([[23.0, 25.5, 24.0, 26.0, 22.5]] * 2))
-    obs = short_tou.observe(building, short_tou.n_steps - 10, x, np.tile(building.u_min_power, (2, 1)), 48)
+    obs = sc.observe(building, sc.n_steps - 10, x, np.tile(building.u_min_power, (2, 1)), 48)
     win = window(obs, 0, 48)
+    assert (win.limit is not None) == (program == "pc")
     plan, info = ctrl.solve(win, None)
     assert info["success"] and plan.u.shape == (12, 6)
-    full = build_convex_problem(building, 48, False, float(short_tou.nu))
+    full = build_convex_problem(building, 48, win.limit is not None, float(sc.nu))
     full_plan, full_info = solve_convex(full, full.values(win, building), "CLARABEL", tight, False, {})
     assert full_info["success"] and full_plan.u.shape == (48, 6)
     assert info["objective"] == pytest.approx(full_info["objective"], rel=1e-7)

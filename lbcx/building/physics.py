@@ -310,14 +310,16 @@ def linear_pattern(b: Building) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np
     itself rather than restated: an entry whose input does not reach its output
     is computed from bitwise the same numbers at the origin and at the unit
     vector, so it is exactly 0.0 at every operating point; the union over a few
-    random points catches every entry that is not.
+    random points catches every entry that is not.  The points do not come from
+    the action box: a flow pinned at 0 there would hide its zone's supply entry.
     """
     rng = np.random.default_rng(0)
-    lb, ub = np.array(b.u_min), np.array(b.u_max)
+    lo = np.r_[np.full(N_ZONES, 0.1), 5.0]  # flows (kg/s), supply temperature (C)
+    hi = np.r_[np.full(N_ZONES, 5.0), 20.0]
     nz_F = np.zeros((N_ZONES, N_ZONES), dtype=bool)
     nz_G = np.zeros((N_ZONES, N_ACTIONS), dtype=bool)
     for _ in range(3):
-        F, G, *_ = linear_coefficients(b, rng.uniform(lb, ub), rng.uniform(18.0, 30.0, N_ZONES),
+        F, G, *_ = linear_coefficients(b, rng.uniform(lo, hi), rng.uniform(18.0, 30.0, N_ZONES),
                                        rng.uniform(0.0, 40.0, (1, N_EXO)))
         nz_F |= F != 0.0
         nz_G |= G != 0.0

@@ -81,7 +81,9 @@ def sparse_values(M: Any, building: Building, name: str) -> Any:
     if isinstance(M, np.ndarray):
         off = M.copy()
         off[..., rows, cols] = 0.0
-        if off.any():  # the pattern is the physics' own; this is a modelling error, not a user error
+        # The pattern is the physics' own: an entry off it is a modelling error, not a user error.  (NaN
+        # inputs go on to the solver, which fails and is counted like any failed solve.)
+        if np.any(np.isfinite(off) & (off != 0.0)):
             raise RuntimeError(f"MPC-C: {name} has nonzeros outside physics.linear_pattern")
     return M[..., rows, cols]
 
@@ -361,7 +363,8 @@ class ClarabelDirect:
                 idx = np.flatnonzero(new != sent[key])
                 if idx.size:
                     changed[key] = (idx.tolist(), new[idx].tolist())
-            solver.update(**changed)
+            if changed:  # update() with no data panics in Clarabel's binding
+                solver.update(**changed)
         memory[self] = (solver, data)
         raw = solver.solve()
         return raw, float(raw.obj_val) + float(qd[n])
