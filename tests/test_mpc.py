@@ -85,8 +85,14 @@ def test_mpc_improves_with_lookahead_and_mpcc_beats_rbc(tou_day, building):
     assert mpcc_cost < rbc_cost
 
 
+@pytest.fixture(scope="module")
+def short_pc(inputs):
+    """Two August days of PC from the 12:30 drop of the limit to 14:30 (24 steps)."""
+    return make_scenario(inputs, PC(), select_days("2020-08-03", "2020-08-04"), start_step=150, n_steps=24, T0=24.0)
+
+
 @pytest.mark.parametrize("program", ["tou", "pc"])
-def test_mpcc_problem_is_the_physics_twin(program, short_tou, inputs, building):
+def test_mpcc_problem_is_the_physics_twin(program, short_tou, short_pc, building):
     """The cvxpy problem's objective and dynamics are the twin's; at the linearisation point, the exact model's.
 
     PC: the window starts at the 12:30 limit drop, and random plans draw more than 15 kW, so the
@@ -94,8 +100,7 @@ def test_mpcc_problem_is_the_physics_twin(program, short_tou, inputs, building):
     """
     rng = np.random.default_rng(3)
     K = 6
-    sc = short_tou if program == "tou" else make_scenario(
-        inputs, PC(), select_days("2020-08-03", "2020-08-04"), start_step=150, n_steps=24, T0=24.0)
+    sc = short_tou if program == "tou" else short_pc
     x = building.state_from_temps(np.array([23.0, 25.5, 24.0, 26.0, 22.5]))[None].repeat(2, 0)
     u_bar = rng.uniform(building.lb, building.ub, size=(2, 6))
     obs = sc.observe(building, 0 if program == "pc" else 10, x, u_bar, K)
@@ -173,7 +178,8 @@ def test_mpcc_direct_clarabel_path_is_cvxpys_solve(program, terminal, inputs, bu
         x = building.state_from_temps(rng.uniform(21.0, 27.0, size=(2, 5)))
         obs = sc.observe(building, t, x, rng.uniform(building.lb, building.ub, size=(2, 6)), K)
         theta, q = (rng.normal(0, 5, 5), rng.uniform(0, 2, 5)) if terminal else (None, None)
-        values = cvx.values(window(obs, day, K), building, theta=theta, q=q)
+        win = window(obs, day, K)
+        values = cvx.values(win, building, theta=theta, q=q)
         plan, info = solve_convex(cvx, values, "CLARABEL", {}, warm=True, memory=memory)
         assert info["success"] and len(memory) == 1
         cvx.set(values)
@@ -182,8 +188,7 @@ def test_mpcc_direct_clarabel_path_is_cvxpys_solve(program, terminal, inputs, bu
         assert info["objective"] == pytest.approx(cvx.problem.value, rel=1e-6)
         # The plan read off the primal vector obeys the window's linearised dynamics and the box.
         xs = np.vstack([values["x0"], plan.x])
-        w = window(obs, day, K)
-        F, G, c, *_ = phy.linear_coefficients(building, w.u_prev, w.T0, w.w)
+        F, G, c, *_ = phy.linear_coefficients(building, win.u_prev, win.T0, win.w)
         assert np.allclose(xs[1:], xs[:-1] @ F.T + plan.u @ G.T + c, atol=1e-6)
         assert np.all(plan.u >= values["lbu"] - 1e-6) and np.all(plan.u <= values["ubu"] + 1e-6)
 
@@ -209,15 +214,14 @@ def test_mpcc_solves_the_same_window_twice(short_tou, building):
 
 
 @pytest.mark.parametrize("program", ["tou", "pc"])
-def test_mpcc_plans_the_day_end_over_a_shorter_horizon_with_the_same_optimum(program, short_tou, inputs, building):
+def test_mpcc_plans_the_day_end_over_a_shorter_horizon_with_the_same_optimum(program, short_tou, short_pc, building):
     """10 steps before the end of the day, MPC-C (K=48) plans over 12 stages: the padded K=48 problem's optimum.
 
     PC: the 10 stages lie under the 15 kW limit, and the padding's open limit must not bind either.
     Both solved to 1e-9 (the default 1e-7 leaves the plan's supply temperature loose by 4e-4: the
     optimum is flat along it).
     """
-    sc = short_tou if program == "tou" else make_scenario(
-        inputs, PC(), select_days("2020-08-03", "2020-08-04"), start_step=150, n_steps=24, T0=24.0)
+    sc = short_tou if program == "tou" else short_pc
     tight = {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9}
     ctrl = MPCC(building, solver_options=tight)
     ctrl.reset(sc)
