@@ -85,7 +85,7 @@ def test_replay_of_opt_reproduces_its_cost(opt_run, short_tou, building, tmp_pat
     path = tmp_path / "opt.csv"
     write_schedule(path, short_tou, r.u)
     again = simulate(Replay(str(path)), short_tou, building)
-    assert np.allclose(again.daily_cost, r.daily_cost, rtol=1e-9)
+    assert np.array_equal(again.u, r.u) and np.array_equal(again.daily_cost, r.daily_cost)  # to the bit
 
 
 def test_replay_errors(tmp_path, short_tou):

@@ -82,10 +82,14 @@ class Replay:
 
 
 def write_schedule(path: str | Path, scenario: Scenario, u: np.ndarray) -> None:
-    """Write actions ``[B, N, 6]`` of ``scenario`` as a schedule CSV (the inverse of load)."""
+    """Write actions ``[B, N, 6]`` of ``scenario`` as a schedule CSV (the inverse of load).
+
+    17 significant digits, so that the CSV holds the very floats: replaying it gives the same
+    actions, states and costs to the bit (with 10 digits a replayed step cost moved by 1e-7).
+    """
     steps = np.asarray((scenario.times.hour * 60 + scenario.times.minute) // 5)
     B, N, _ = u.shape
     df = pd.DataFrame(u.reshape(B * N, -1), columns=list(ACTION_NAMES))
     df.insert(0, "step", np.tile(steps, B))
     df.insert(0, "date", np.repeat([d.strftime("%Y-%m-%d") for d in scenario.days], N))
-    df.to_csv(path, index=False, float_format="%.10g")
+    df.to_csv(path, index=False, float_format="%.17g")
