@@ -63,6 +63,17 @@ def test_day_plans_do_not_depend_on_the_batch(controller, tou_day, building):
     assert np.array_equal(both.u[1], alone.u[0]) and both.daily_cost[1] == alone.daily_cost[0]
 
 
+def test_mpc_fatrop_drops_second_order_corrections_for_pc_only(building):
+    """PC's windows cycled on FATROP's second-order corrections (up to 606 iterations); TOU and RTP keep
+    them; the user's ``controller.fatrop`` has the last word."""
+    def fatrop_opts(has_limit, user):
+        return MPC(building, fatrop=dict(user), compile=False).stage_problem(3, has_limit, 10.0).opts["fatrop"]
+
+    opts = {(lim, user): fatrop_opts(lim, user) for lim in (False, True) for user in ((), (("max_soc", 2),))}
+    assert opts[True, ()]["max_soc"] == 0 and "max_soc" not in opts[False, ()]
+    assert opts[True, (("max_soc", 2),)]["max_soc"] == 2 and opts[True, ()]["tol"] == 1e-6
+
+
 def test_mpc_rejects_an_unknown_solver(building):
     with pytest.raises(ValueError, match=r"controller\.solver='qp'"):
         MPC(building, solver="qp")

@@ -9,7 +9,7 @@ horizon: null
 # a failed solve retried with IPOPT; ipopt: IPOPT + MUMPS on the same NLP, primal-dual warm start.
 # Measured (TOU, K=12 and 48, 4 August days): fatrop 0.42 and 1.27 s/day, ipopt 1.11 and 2.09, same costs.
 solver: fatrop
-# Extra options over lbcx.controllers.mpc.FATROP_OPTS, e.g. {tol: 1e-5}.
+# Extra options over lbcx.controllers.mpc.FATROP_OPTS (and FATROP_PC_OPTS for PC), e.g. {tol: 1e-5}.
 fatrop: {}
 warm_start: true
 # FATROP's NLP functions (objective, constraints and their derivatives) compiled to C once and cached

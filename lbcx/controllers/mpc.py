@@ -77,6 +77,13 @@ WARM_IPOPT: dict[str, Any] = {
 #: TOU K=12, 2 days: 4.9 iterations per solve (mu_init 1e-2: 6.7); PC K=48: 9.5 (mu_init 1e-2:
 #: 26.6, with solves up to 328 iterations).
 FATROP_OPTS: dict[str, Any] = {"tol": 1e-6, "print_level": 0, "mu_init": 1e-6, "bound_push": 1e-8}
+#: Added for PC (a power limit in the problem).  On the windows that see the limit ahead, FATROP's
+#: second-order corrections cycled: a corrected step raised the objective by 5-20%, the filter took
+#: it, the next steps walked back, for up to 606 iterations (a 0.42 s solve).  Without them the
+#: worst of those windows took 90.  PC K=48, 6 test days: 2.47 -> 2.07 s per day (K=24, 3 days:
+#: 1.00 -> 0.93; K=12: 0.61 -> 0.56), daily costs equal or lower by up to 0.15.  Not for TOU and
+#: RTP: there they saved iterations (TOU K=12, 3 days: 5.2 against 5.4 per solve, 6% less time).
+FATROP_PC_OPTS: dict[str, Any] = {"max_soc": 0}
 
 
 @dataclass(frozen=True)
@@ -170,7 +177,7 @@ def build_stage_problem(building: Building, K: int, has_limit: bool, nu: float, 
     p = [x0, ca.vec(W), ca.vec(P), ca.vec(LO), ca.vec(HI)] + ([ca.vec(LIM)] if has_limit else [])
     gg = ca.vertcat(*g)
     opts = {"structure_detection": "auto", "equality": [True] * gg.shape[0], "print_time": False,
-            "record_time": True, "fatrop": {**FATROP_OPTS, **dict(fatrop)}}
+            "record_time": True, "fatrop": {**FATROP_OPTS, **(FATROP_PC_OPTS if has_limit else {}), **dict(fatrop)}}
     nlp = {"x": ca.vertcat(*z), "p": ca.vertcat(*p), "f": J, "g": gg}
     # A first solver generates the derivatives; its function cache is what every day's solver reuses.
     functions = ca.nlpsol(f"mpc_{K}", "fatrop", nlp, opts).cache()
