@@ -224,6 +224,32 @@ def test_mpcc_solves_the_same_window_twice(short_tou, building):
     assert ctrl.failures == 0 and np.allclose(first, second, atol=1e-9)
 
 
+@pytest.mark.parametrize("solver", ["fatrop", "ipopt"])
+def test_mpc_plans_the_day_end_over_a_shorter_horizon_with_the_same_optimum(solver, short_pc, building):
+    """10 stages left in the day, K=48: MPC plans over 12 (FATROP from the shifted plan cut to 12 stages,
+    IPOPT cold), with the optimum of the padded 48-stage problem; the warm plan's multipliers are cut too."""
+    class Padded(MPC):
+        @property
+        def shrinks(self):
+            return False
+
+    x = building.state_from_temps(np.array([[23.0, 25.5, 24.0, 26.0, 22.5]] * 2))
+    obs = short_pc.observe(building, short_pc.n_steps - 10, x, np.tile(building.u_min_power, (2, 1)), 48)
+    win = window(obs, 0, 48)
+    ctrl, full = MPC(building, solver=solver, compile=False), Padded(building, solver=solver, compile=False)
+    assert ctrl.sizes(48) == [48, 24, 12, 6, 3] and full.sizes(48) == [48]
+    for c in (ctrl, full):
+        c.reset(short_pc)
+    full_plan, cold = full.solve(win, None)  # IPOPT, cold: its plan carries multipliers
+    assert cold["success"]
+    warm = full_plan if solver == "ipopt" else Plan(full_plan.u, full_plan.x)
+    assert warm.head(12).u.shape == (12, 6) and all(v.shape[0] == 12 for v in warm.head(12).extra.values())
+    (plan, info), (again, again_info) = ctrl.solve(win, warm), full.solve(win, warm)
+    assert info["success"] and again_info["success"] and plan.u.shape == (12, 6) and again.u.shape == (48, 6)
+    assert info["objective"] == pytest.approx(again_info["objective"], rel=1e-6)
+    assert np.allclose(plan.u[:10], again.u[:10], atol=1e-3)
+
+
 @pytest.mark.parametrize("program", ["tou", "pc"])
 def test_mpcc_plans_the_day_end_over_a_shorter_horizon_with_the_same_optimum(program, short_tou, short_pc, building):
     """10 steps before the end of the day, MPC-C (K=48) plans over 12 stages: the padded K=48 problem's optimum.

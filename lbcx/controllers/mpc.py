@@ -233,11 +233,18 @@ class MPC(RecedingHorizon):
     def _opts(self, warm: bool) -> tuple[tuple[str, Any], ...]:
         return tuple(sorted({**MPC_IPOPT, **(WARM_IPOPT if warm else {}), **self.ipopt}.items()))
 
+    @property
+    def shrinks(self) -> bool:
+        """Plan the day's last windows over ``K/2, K/4, ...`` stages (:meth:`sizes`): FATROP's Riccati
+        recursion is linear in the stages."""
+        return True
+
     def prepare(self, K: int, has_limit: bool, nu: float) -> None:
-        for warm in (False, True):  # IPOPT's (with FATROP: the first solve of a day, and the retries)
-            self.problem(K, has_limit, nu, warm)
-        if self.solver == "fatrop":  # the graph, its derivatives (compiled); each day's solver at its first use
-            self.stage_problem(K, has_limit, nu)
+        for k in self.sizes(K):
+            for warm in (False, True):  # IPOPT's (with FATROP: the first solve of a day, and the retries)
+                self.problem(k, has_limit, nu, warm)
+            if self.solver == "fatrop":  # the graph, its derivatives (compiled); each day's solver at first use
+                self.stage_problem(k, has_limit, nu)
 
     def stage_problem(self, K: int, has_limit: bool, nu: float) -> StageProblem:
         return build_stage_problem(self.building, K, has_limit, nu, self.smooth, tuple(sorted(self.fatrop.items())),
@@ -251,6 +258,7 @@ class MPC(RecedingHorizon):
         self._day_solvers: dict[tuple[int, int, bool], ca.Function] = {}  # FATROP, one per day (and K)
 
     def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
+        win, warm = self.trimmed(win, warm)
         if self.solver == "fatrop" and warm is not None:
             prob = self.stage_problem(win.K, win.limit is not None, self._nu)
             key = (win.day, win.K, win.limit is not None)

@@ -208,19 +208,11 @@ class MPCC(RecedingHorizon):
     #: Per day of the batch, its Clarabel solvers (:class:`ClarabelDirect`); emptied by ``reset``.
     _memory: dict[int, dict[Any, Any]] = field(default_factory=dict, init=False, repr=False)
 
-    def sizes(self, K: int) -> list[int]:
-        """The horizons planned over: ``K``, and near the end of the day ``K/2, K/4, ...`` (down to 3).
-
-        A window with fewer than ``K`` stages left in the day plans over the shortest of them that
-        holds those stages.  Its padded stages cost nothing and their actions are pinned, so the
-        optimum is the same (:mod:`lbcx.controllers.receding`), and Clarabel's time per solve is
-        about linear in the stages.  Not with a terminal cost (MPC-CL), which values the state
-        after the K-th stage.
-        """
-        out = [K]
-        while self.terminal_form is None and out[-1] // 2 >= 3:
-            out.append(out[-1] // 2)
-        return out
+    @property
+    def shrinks(self) -> bool:
+        """Plan the day's last windows over ``K/2, K/4, ...`` stages (:meth:`sizes`): Clarabel's time is
+        about linear in the stages (measured, K=48: 6-11% less per day); not with a terminal cost."""
+        return self.terminal_form is None
 
     def prepare(self, K: int, has_limit: bool, nu: float) -> None:
         for k in self.sizes(K):
@@ -243,7 +235,7 @@ class MPCC(RecedingHorizon):
         return self._memory.setdefault(win.day, {})
 
     def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
-        win = win.head(min(k for k in self.sizes(win.K) if k >= win.n_valid))
+        win, warm = self.trimmed(win, warm)
         cvx = self.convex_problem(win)
         return solve_convex(cvx, cvx.values(win, self.building), self.solver, self.solver_options,
                             warm is not None and warm.u.shape[0] == win.K, memory=self.day_memory(win))

@@ -8,8 +8,8 @@ and day, the problem always has K stages; the stages past the end of the day
 are padded: their actions are pinned to minimum power by the bounds and their
 cost is zero (price 0, a comfort band wide open, no power limit), so they
 change neither the optimum nor its cost.  (Which is also why a controller may
-drop padding it does not need: MPC-C plans the day's last windows over K/2,
-K/4, ... stages, :meth:`Window.head`.)
+drop padding it does not need: MPC and MPC-C plan the day's last windows over
+K/2, K/4, ... stages, :meth:`RecedingHorizon.sizes`.)
 
 A solve that fails or does not converge never crashes the day and never
 passes silently: it is counted (``failures``, logged as
@@ -100,6 +100,11 @@ class Plan:
     x: np.ndarray
     extra: dict[str, Any] = field(default_factory=dict)
 
+    def head(self, k: int) -> Plan:
+        """The first ``k`` stages (a warm start for a window planned over fewer stages, :meth:`Window.head`)."""
+        return Plan(self.u[:k], self.x[:k], {key: v[:k] if isinstance(v, np.ndarray) and v.ndim == 2 else v
+                                             for key, v in self.extra.items()})
+
     def shifted(self) -> Plan:
         """The plan one step later: drop the first stage, repeat the last (warm start)."""
         return Plan(np.vstack([self.u[1:], self.u[-1:]]), np.vstack([self.x[1:], self.x[-1:]]),
@@ -125,6 +130,30 @@ class RecedingHorizon:
     def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
         """Plan over ``win`` from the shifted previous plan ``warm``; ``(None, info)`` on failure."""
         raise NotImplementedError
+
+    @property
+    def shrinks(self) -> bool:
+        """Whether the day's last windows are planned over fewer stages (:meth:`sizes`)."""
+        return False
+
+    def sizes(self, K: int) -> list[int]:
+        """The horizons planned over: ``K``, and (:attr:`shrinks`) near the end of the day ``K/2, K/4, ...``
+        (down to 3).
+
+        A window with fewer than ``K`` stages left in the day plans over the shortest of them that
+        holds those stages (:meth:`trimmed`).  Its padded stages cost nothing and their actions are
+        pinned, so the optimum is the same, and a solve's time is about linear in the stages.  Not
+        for a problem that values the state after the K-th stage (MPC-CL's terminal cost).
+        """
+        out = [K]
+        while self.shrinks and out[-1] // 2 >= 3:
+            out.append(out[-1] // 2)
+        return out
+
+    def trimmed(self, win: Window, warm: Plan | None) -> tuple[Window, Plan | None]:
+        """``win`` on the shortest of :meth:`sizes` that holds its valid stages, and ``warm`` cut to match."""
+        k = min(s for s in self.sizes(win.K) if s >= win.n_valid)
+        return win.head(k), None if warm is None else warm.head(k)
 
     def prepare(self, K: int, has_limit: bool, nu: float) -> None:
         """Build the K-step problem(s) now (done lazily by the first solve otherwise): a one-off cost
