@@ -224,19 +224,46 @@ def test_mpcc_solves_the_same_window_twice(short_tou, building):
     assert ctrl.failures == 0 and np.allclose(first, second, atol=1e-9)
 
 
+class PaddedMPC(MPC):
+    """MPC on the padded K-stage problem to the end of the day (no shrink): the reference."""
+
+    @property
+    def shrinks(self):
+        return False
+
+
+class SizesMPC(MPC):
+    """MPC that records the stages each solve planned over."""
+
+    planned: list[int]
+
+    def trimmed(self, win, warm):
+        win, warm = super().trimmed(win, warm)
+        self.planned = [*getattr(self, "planned", []), win.K]
+        return win, warm
+
+
+@pytest.mark.parametrize("solver", ["fatrop", "ipopt"])
+def test_mpc_closed_loop_through_the_shrinking_day_end_keeps_its_cost(solver, short_pc, building):
+    """``short_pc``'s 24 steps at K=48: every window is padded, and the plans go 24 -> 12 -> 6 -> 3 stages,
+    each warm-started from the last plan shifted and cut; no failure, the padded problem's closed-loop cost.
+    (To 0.1%: the NLP is nonconvex, and on the first day IPOPT's cold first solve finds a local optimum
+    0.0047 above the padded problem's, of 25.1; the plans then differ a little all day.)"""
+    ctrl, ref = SizesMPC(building, solver=solver, compile=False), PaddedMPC(building, solver=solver, compile=False)
+    cost, ref_cost = (simulate(c, short_pc, building, lookahead=48).daily_cost for c in (ctrl, ref))
+    assert ctrl.failures == ref.failures == 0
+    assert sorted(set(ctrl.planned)) == [3, 6, 12, 24]
+    assert np.allclose(cost, ref_cost, rtol=1e-3)
+
+
 @pytest.mark.parametrize("solver", ["fatrop", "ipopt"])
 def test_mpc_plans_the_day_end_over_a_shorter_horizon_with_the_same_optimum(solver, short_pc, building):
     """10 stages left in the day, K=48: MPC plans over 12 (FATROP from the shifted plan cut to 12 stages,
     IPOPT cold), with the optimum of the padded 48-stage problem; the warm plan's multipliers are cut too."""
-    class Padded(MPC):
-        @property
-        def shrinks(self):
-            return False
-
     x = building.state_from_temps(np.array([[23.0, 25.5, 24.0, 26.0, 22.5]] * 2))
     obs = short_pc.observe(building, short_pc.n_steps - 10, x, np.tile(building.u_min_power, (2, 1)), 48)
     win = window(obs, 0, 48)
-    ctrl, full = MPC(building, solver=solver, compile=False), Padded(building, solver=solver, compile=False)
+    ctrl, full = MPC(building, solver=solver, compile=False), PaddedMPC(building, solver=solver, compile=False)
     assert ctrl.sizes(48) == [48, 24, 12, 6, 3] and full.sizes(48) == [48]
     for c in (ctrl, full):
         c.reset(short_pc)

@@ -4,7 +4,9 @@ At every step, solve the K-step problem with the bilinear plant and the exact
 cost (CasADi), apply the first action, re-plan at the next step.  No terminal
 cost.  Two solvers, one NLP (the stage functions of
 :func:`lbcx.controllers.opt.stage_functions`), built once per K and reused
-for every step and day (FATROP: a solver per day, below), warm-started from
+for every step and day (FATROP: a solver per day, below); the day's last
+windows are planned over K/2, K/4, ... stages, each size built once too
+(:meth:`lbcx.controllers.receding.RecedingHorizon.sizes`); warm-started from
 the previous plan shifted by one step (``warm_start: false``: FATROP starts
 every solve from minimum power, IPOPT cold):
 
@@ -235,13 +237,14 @@ class MPC(RecedingHorizon):
 
     @property
     def shrinks(self) -> bool:
-        """Plan the day's last windows over ``K/2, K/4, ...`` stages (:meth:`sizes`): FATROP's Riccati
-        recursion is linear in the stages."""
+        """Plan the day's last windows over ``K/2, K/4, ...`` stages (:meth:`sizes`): a solve's time
+        is about linear in the stages, FATROP's and IPOPT's alike."""
         return True
 
     def prepare(self, K: int, has_limit: bool, nu: float) -> None:
         for k in self.sizes(K):
-            for warm in (False, True):  # IPOPT's (with FATROP: the first solve of a day, and the retries)
+            # IPOPT's: cold (with FATROP: the first solve of a day, and the retries) and warm (IPOPT alone).
+            for warm in (False, True) if self.solver == "ipopt" else (False,):
                 self.problem(k, has_limit, nu, warm)
             if self.solver == "fatrop":  # the graph, its derivatives (compiled); each day's solver at first use
                 self.stage_problem(k, has_limit, nu)

@@ -235,10 +235,12 @@ class MPCC(RecedingHorizon):
         return self._memory.setdefault(win.day, {})
 
     def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
+        planned = None if warm is None else warm.u.shape[0]  # the stages the last step planned over
         win, warm = self.trimmed(win, warm)
         cvx = self.convex_problem(win)
+        # cvxpy warm-starts a problem from its own last solution: only when the last step solved this size.
         return solve_convex(cvx, cvx.values(win, self.building), self.solver, self.solver_options,
-                            warm is not None and warm.u.shape[0] == win.K, memory=self.day_memory(win))
+                            planned == win.K, memory=self.day_memory(win))
 
 
 #: Clarabel settings under the user's ``solver_options``.  Iterative refinement of each KKT solve

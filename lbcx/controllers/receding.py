@@ -94,7 +94,8 @@ def window(obs: Observation, d: int, K: int, p: dict[str, np.ndarray | None] | N
 
 @dataclass
 class Plan:
-    """A solution over the horizon: actions ``[K, 6]``, states ``x_1..x_K`` ``[K, 5]``, solver extras."""
+    """A solution over the horizon: actions ``[k, 6]``, states ``x_1..x_k`` ``[k, 5]``, solver extras
+    (``k``: the stages planned, ``K`` or fewer at the end of the day, :meth:`RecedingHorizon.sizes`)."""
 
     u: np.ndarray
     x: np.ndarray
@@ -102,6 +103,8 @@ class Plan:
 
     def head(self, k: int) -> Plan:
         """The first ``k`` stages (a warm start for a window planned over fewer stages, :meth:`Window.head`)."""
+        if k > self.u.shape[0]:
+            raise ValueError(f"head({k}) of a plan of {self.u.shape[0]} stages")
         return Plan(self.u[:k], self.x[:k], {key: v[:k] if isinstance(v, np.ndarray) and v.ndim == 2 else v
                                              for key, v in self.extra.items()})
 
