@@ -20,6 +20,7 @@ previous plan, or the safe minimum-power action when it has none.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -101,18 +102,20 @@ class Plan:
     x: np.ndarray
     extra: dict[str, Any] = field(default_factory=dict)
 
+    def _per_stage(self, f: Callable[[np.ndarray], np.ndarray]) -> Plan:
+        """``f`` applied to every array with a row per stage: the actions, the states and 2-D extras."""
+        return Plan(f(self.u), f(self.x), {key: f(v) if isinstance(v, np.ndarray) and v.ndim == 2 else v
+                                           for key, v in self.extra.items()})
+
     def head(self, k: int) -> Plan:
         """The first ``k`` stages (a warm start for a window planned over fewer stages, :meth:`Window.head`)."""
         if k > self.u.shape[0]:
             raise ValueError(f"head({k}) of a plan of {self.u.shape[0]} stages")
-        return Plan(self.u[:k], self.x[:k], {key: v[:k] if isinstance(v, np.ndarray) and v.ndim == 2 else v
-                                             for key, v in self.extra.items()})
+        return self._per_stage(lambda a: a[:k])
 
     def shifted(self) -> Plan:
         """The plan one step later: drop the first stage, repeat the last (warm start)."""
-        return Plan(np.vstack([self.u[1:], self.u[-1:]]), np.vstack([self.x[1:], self.x[-1:]]),
-                    {k: np.vstack([v[1:], v[-1:]]) if isinstance(v, np.ndarray) and v.ndim == 2 else v
-                     for k, v in self.extra.items()})
+        return self._per_stage(lambda a: np.vstack([a[1:], a[-1:]]))
 
 
 @dataclass
