@@ -19,7 +19,7 @@ MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   (MPC-C: Clarabel's update and solve), iterations per solve, failures,
   one-off build time (MPC: including compiling its functions to C when
   ``data/compiled/`` does not hold them yet), and the relative error vs OPT on the same days (the
-  paper's Figure 7).
+  paper's Figure 7).  ``--repeats N`` runs each cell N times: the median per-day time and its range.
 * ``dpc``: DPC trained on TOU with K=3 on the 31 July days: training wall time,
   the learning curve (cost vs episodes and seconds), test relative error vs OPT
   on August, seconds until validation came within 2% of OPT (target: <= 120 s),
@@ -106,7 +106,11 @@ RECEDING: dict[str, tuple[str, Any]] = {"mpc": ("mpc", MPC), "mpc-ipopt": ("mpc"
 
 
 def bench_mpc(programs: list[str], days: int, lookaheads: list[int],
-              names: tuple[str, ...] = ("mpc", "mpcc")) -> list[dict[str, Any]]:
+              names: tuple[str, ...] = ("mpc", "mpcc"), repeats: int = 1) -> list[dict[str, Any]]:
+    """One row per controller, program and K; with ``repeats`` > 1 each is run that many times (a new
+    controller each time, its problems already built) and ``s_per_day`` is the median, beside the
+    fastest and slowest run: on this shared machine identical MPC-C runs took 1.15-1.56 s per day
+    within minutes while the reference workload stayed at 0.35 s."""
     rows = []
     for prog in programs:
         exp = _experiment(prog, days)
@@ -116,22 +120,31 @@ def bench_mpc(programs: list[str], days: int, lookaheads: list[int],
         for name in names:
             for K in lookaheads:
                 paper_name, factory = RECEDING[name]
-                ctrl = factory(exp.building)
-                tic = time.perf_counter()  # one-off graph build / DPP compile, outside the per-day time
-                ctrl.prepare(K, has_limit, nu)
-                build_s = time.perf_counter() - tic
-                r = simulate(ctrl, sc, exp.building, lookahead=K)
-                st = pd.DataFrame(ctrl.stats)
-                per_day = r.controller_time_s / sc.n_days
+                per_day, stats, failures, build_s = [], [], 0, float("nan")
+                for rep in range(repeats):
+                    ctrl = factory(exp.building)
+                    tic = time.perf_counter()  # one-off graph build / DPP compile, outside the per-day time
+                    ctrl.prepare(K, has_limit, nu)
+                    if rep == 0:
+                        build_s = time.perf_counter() - tic
+                    r = simulate(ctrl, sc, exp.building, lookahead=K)
+                    per_day.append(r.controller_time_s / sc.n_days)
+                    stats += ctrl.stats
+                    failures += ctrl.failures
+                st = pd.DataFrame(stats)
                 rows.append({
-                    "bench": f"{name.upper()} {prog}", "variant": f"K={K}", "s_per_day": round(per_day, 3),
+                    "bench": f"{name.upper()} {prog}", "variant": f"K={K}",
+                    "s_per_day": round(float(np.median(per_day)), 3),
+                    **({"s_per_day_min": round(min(per_day), 3), "s_per_day_max": round(max(per_day), 3)}
+                       if repeats > 1 else {}),
                     "paper_s_per_day": paper_test_s(paper_name, K, prog),
                     "target_s": MPC_TARGETS.get((name, K), float("nan")),
                     "solve_ms_median": round(1e3 * st["solve_s"].median(), 2),
                     "solve_ms_p95": round(1e3 * st["solve_s"].quantile(0.95), 2),
                     "solver_share": round(float(st["solver_s"].sum() / st["solve_s"].sum()), 2),
                     "iterations_median": float(st["iterations"].median()),
-                    "failures": int(ctrl.failures), "build_s": round(build_s, 2),
+                    "failures": failures, "build_s": round(build_s, 2),
+                    # Of the last run: the plans, so the costs, are the same in every run.
                     "rel_error_vs_opt": round(float((r.daily_cost.mean() - opt_cost) / opt_cost), 4),
                 })
                 print(pd.DataFrame(rows[-1:]).to_string(index=False, header=len(rows) == 1), flush=True)
@@ -315,6 +328,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--lookaheads", nargs="*", type=int, default=[3, 6, 12, 24, 36, 48])
     parser.add_argument("--mpc", nargs="*", default=["mpc", "mpcc"], choices=list(RECEDING),
                         help="which receding-horizon controllers the mpc section times")
+    parser.add_argument("--repeats", type=int, default=1,
+                        help="mpc section: runs per controller, program and K (the median and the range)")
     parser.add_argument("--mpccl-epochs", type=int, default=9)
     parser.add_argument("--dpc-epochs", type=int, default=70)
     parser.add_argument("--rlc-minutes", nargs="*", type=float, default=[15, 30, 60],
@@ -323,6 +338,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
                         help="config overrides for the RLC run, e.g. trainer.grad_clip=0.5")
     args = parser.parse_args(argv)
     sections = args.sections or list(SECTIONS)
+    if args.repeats < 1:
+        parser.error(f"--repeats {args.repeats}: expected at least 1")
     if unknown := sorted(set(sections) - set(SECTIONS)):
         parser.error(f"unknown section(s) {unknown}; expected any of {list(SECTIONS)}")
     rows: list[dict[str, Any]] = [{"bench": "machine", "variant": "reference workload, before",
@@ -332,7 +349,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     if "sim" in sections:
         rows += bench_sim()
     if "mpc" in sections:
-        rows += bench_mpc(args.programs, args.days, args.lookaheads, tuple(args.mpc))
+        rows += bench_mpc(args.programs, args.days, args.lookaheads, tuple(args.mpc), args.repeats)
     if "dpc" in sections:
         rows += bench_dpc(epochs=args.dpc_epochs)
     if "mpccl" in sections:

@@ -1,0 +1,34 @@
+"""The benchmark's own bookkeeping (its timings are not tested: they live in `make bench`)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from lbcx import bench
+
+
+def test_bench_mpc_repeats_report_the_median_and_range_of_the_runs(monkeypatch):
+    # The runs' controller times are replaced by known ones (5, 1, 2 s for the one day):
+    # median 2 (the mean would be 2.67), range 1-5.
+    times = iter([5.0, 1.0, 2.0])
+    real = bench.simulate
+
+    def timed(ctrl, sc, *args, **kwargs):
+        r = real(ctrl, sc, *args, **kwargs)
+        return r if "lookahead" not in kwargs else replace(r, controller_time_s=next(times))  # not OPT's run
+
+    monkeypatch.setattr(bench, "simulate", timed)
+    rows = bench.bench_mpc(["tou"], days=1, lookaheads=[3], names=("mpcc",), repeats=3)
+    assert len(rows) == 1
+    row = rows[0]
+    assert (row["s_per_day"], row["s_per_day_min"], row["s_per_day_max"]) == (2.0, 1.0, 5.0)
+    assert row["failures"] == 0 and row["iterations_median"] > 0
+    assert row["target_s"] != row["target_s"]  # NaN: no target at K=3
+
+
+def test_bench_rejects_zero_repeats(capsys):
+    with pytest.raises(SystemExit):
+        bench.main(["mpc", "--repeats", "0"])
+    assert "--repeats 0: expected at least 1" in capsys.readouterr().err
