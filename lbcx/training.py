@@ -60,11 +60,13 @@ def train(learner: Trainable, epoch_fn: Callable[[int, np.random.Generator], lis
             for row in learner.history:  # the curve so far, so the new run shows all of it
                 tracker.log_metrics(metrics(row), step=row["episodes"])
         log.info("resuming run %s at epoch %d", cfg["resume_from"], start)
-    rng = np.random.default_rng(seed + start)
     wall0 = time.perf_counter() - (learner.history[-1]["wall_s"] if learner.history else 0.0)
     bar = tqdm(range(start, epochs), desc=desc, disable=not progress, leave=False)
     for epoch in bar:
-        costs = epoch_fn(epoch, rng)
+        # One generator per epoch, from the seed and the epoch alone: a run resumed at epoch e draws
+        # the shuffles the uninterrupted run drew there, so it computes the same curve (one generator
+        # for the run, reseeded at the resume, drew others: the config hash leaves resume_from out).
+        costs = epoch_fn(epoch, np.random.default_rng([seed, epoch]))
         episodes += len(costs)
         row = {"epoch": epoch, "episodes": episodes, "wall_s": time.perf_counter() - wall0,
                "train/cost_mean": float(np.mean(costs))}

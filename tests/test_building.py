@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -44,9 +46,10 @@ def test_step_by_hand(model, building):
 def test_power_and_cost_by_hand(building):
     assert U[:5].sum() == 7.5  # kg/s
     p_ch, p_fan, p = phy.power(building, U, W)
-    assert p_ch == pytest.approx(building.inv_cop * 7.5 * (30 - 13))
-    assert p_fan == pytest.approx(0.0076 * 7.5**3 + 4.8865)
-    assert p == pytest.approx(p_ch + p_fan)
+    # 1/COP = 1/3, k1 = 0.0076, k2 = 4.8865 (SOURCE.md): 7.5 (30 - 13) / 3 and 0.0076 * 7.5^3 + 4.8865.
+    assert p_ch == pytest.approx(42.5, abs=1e-12)
+    assert p_fan == pytest.approx(8.09275, abs=1e-12)
+    assert p == pytest.approx(50.59275, abs=1e-12)
     # Supply air warmer than outdoor air: no chiller power.
     w_cold = W.copy()
     w_cold[0] = 12.0
@@ -64,6 +67,14 @@ def test_power_and_cost_by_hand(building):
     assert lo_terms["comfort_cost"] == pytest.approx(10.0 * (np.maximum(26.5 - T, 0) ** 2).sum())
     assert phy.cost_terms(building, X, U, W, 1.0, 16.0, 28.0)["comfort_cost"] == 0.0
     assert "pc_cost" not in lo_terms
+    # The PC weight nu and the comfort weight mu are separate numbers (both 10 in the paper).
+    b7 = replace(building, comfort_penalty=7.0)
+    t = phy.cost_terms(b7, X, U, W, price=10.0, lo=20.0, hi=24.5, limit=15.0, nu=3.0)
+    assert t["energy_cost"] == pytest.approx(10.0 * 50.59275 / 12, abs=1e-12)
+    assert t["comfort_cost"] == pytest.approx(7.0 * (over**2).sum(), rel=1e-12)
+    assert t["pc_cost"] == pytest.approx(3.0 * (50.59275 - 15.0) ** 2, rel=1e-12)
+    # Under the limit the penalty is 0 (one-sided; the power never drops below the fan's k2 > 0).
+    assert phy.cost_terms(b7, X, U, W, price=10.0, lo=20.0, hi=24.5, limit=60.0, nu=3.0)["pc_cost"] == 0.0
 
 
 def _casadi_eval(building, f):
@@ -77,7 +88,7 @@ def _torch_eval(f):
     return f(*t, get_ops("torch")).detach().numpy().ravel()
 
 
-@pytest.mark.parametrize("w_oa", [30.0, 14.0])
+@pytest.mark.parametrize("w_oa", [30.0, 14.0, 12.0])  # 12 C: below the 13 C supply air, no chiller power
 def test_backends_agree(building, w_oa):
     W[0] = w_oa
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from lbcx.building import physics as phy
@@ -183,3 +184,63 @@ class _Fixed:
 
     def act(self, obs):
         return self.u[None, obs.t]
+
+
+def _hot_pc_window(inputs):
+    """One PC day from 12:30 (the 15 kW event), 24 steps, outdoor air 30 C and no heat gains."""
+    from dataclasses import replace
+
+    from lbcx.data import select_days
+    from lbcx.programs import PC
+    from lbcx.scenario import make_scenario
+
+    sc = make_scenario(inputs, PC(), select_days("2020-08-03", "2020-08-03"), start_step=150, n_steps=24)
+    w = np.zeros_like(sc.w)
+    w[..., 0] = 30.0
+    return replace(sc, w=w)
+
+
+def test_daily_kpis_by_hand(inputs, building):
+    """Each KPI of metrics.daily_kpis against numbers worked out from Table 1 and the model's constants."""
+    sc = _hot_pc_window(inputs)
+    assert np.all(sc.limit == 15.0)
+    # Full cooling: 4 x 2.2 + 3.2 = 12 kg/s at 10 C.  Chiller 12 (30 - 10) / 3 = 80 kW, fan
+    # 0.0076 * 12^3 + 4.8865 = 18.0193 kW: 98.0193 kW for 2 h.
+    k = daily_kpis(simulate(Constant(building, "max_cooling"), sc, building), building.dt_h).iloc[0]
+    assert k["peak_kw"] == pytest.approx(98.0193, abs=1e-9)
+    assert k["energy_kwh"] == pytest.approx(196.0386, abs=1e-9)
+    assert k["limit_excess_kwh"] == pytest.approx((98.0193 - 15.0) * 2, abs=1e-9)
+    assert k["pc_cost"] == pytest.approx(24 * 10.0 * (98.0193 - 15.0) ** 2, rel=1e-12)
+    assert k["energy_cost"] == pytest.approx(196.0386 * 1.0, abs=1e-9)  # price 1 all day
+    # Minimum power: 1.2 kg/s at 16 C.  Chiller 1.2 * 14 / 3 = 5.6 kW, fan 0.0076 * 1.2^3 + 4.8865.
+    r = simulate(Constant(building, "min_power"), sc, building)
+    k = daily_kpis(r, building.dt_h).iloc[0]
+    assert k["peak_kw"] == pytest.approx(10.4996328, abs=1e-9)
+    assert k["energy_kwh"] == pytest.approx(20.9992656, abs=1e-9)
+    assert k["limit_excess_kwh"] == 0.0 and k["pc_cost"] == 0.0
+    # Kelvin-hours outside the band, summed zone by zone and step by step here.
+    kh = sum(max(sc.band_lo[t] - T, 0.0) + max(T - sc.band_hi[t], 0.0)
+             for t in range(24) for T in r.T[0, t]) / 12
+    assert kh > 1.0  # 26 C start above the occupied band's 24.5 C
+    assert k["discomfort_kh"] == pytest.approx(kh, rel=1e-12)
+
+
+def test_rtp_is_charged_in_the_closed_loop_and_opt_plans_on_it(inputs, building):
+    """RTP days are charged the realised price (not the DAP the controllers see), and OPT, the
+    hindsight optimum, plans on what is charged: its objective is the simulated cost."""
+    from lbcx.data import select_days
+    from lbcx.programs import RTP
+    from lbcx.scenario import make_scenario
+
+    days = select_days("2020-08-03", "2020-08-04")
+    sc = make_scenario(inputs, RTP(), days, start_step=120, n_steps=48, T0=24.0)
+    r = simulate(Constant(building, "min_power"), sc, building)
+    steps = [pd.date_range(d, periods=288, freq="5min")[120:168] for d in days]
+    rtp = np.stack([inputs.prices.loc[s, "RTP"].to_numpy() for s in steps])
+    dap = np.stack([inputs.prices.loc[s, "DAP"].to_numpy() for s in steps])
+    assert np.allclose(r.energy_cost.sum(1), (rtp * r.p_total).sum(1) / 12, rtol=1e-12)
+    assert np.allclose(r.energy_cost.sum(1), [130.443, 133.626], atol=5e-4)  # DAP: [149.765, 162.405]
+    assert np.all(np.abs((dap * r.p_total).sum(1) / 12 - r.energy_cost.sum(1)) > 15.0)
+    opt = OPT(building, progress=False)
+    ro = simulate(opt, sc, building)
+    assert np.allclose([s["objective"] for s in opt.stats], ro.daily_cost, rtol=1e-9)

@@ -35,8 +35,10 @@ def test_full_horizon_mpc_solve_is_opt(short_tou, building):
     r_mpc = simulate(mpc, short_tou, building, lookahead=short_tou.n_steps)
     first = [s for s in mpc.stats if s["t"] == 0]
     assert [s["success"] for s in first] == [True, True]
-    assert np.allclose([s["objective"] for s in first], r_opt.daily_cost, rtol=5e-3)
-    assert np.allclose(r_mpc.daily_cost, r_opt.daily_cost, rtol=5e-3)
+    assert np.allclose([s["objective"] for s in first], r_opt.daily_cost, rtol=2e-4)
+    # The same nonconvex NLP, two local solvers: equal to 2e-4 (measured: 2.5e-5 on the second day,
+    # where FATROP's closed loop lands 0.006 below IPOPT's day optimum, a nearby local optimum).
+    assert np.allclose(r_mpc.daily_cost, r_opt.daily_cost, rtol=2e-4)
     assert mpc.failures == 0
 
 
@@ -80,10 +82,14 @@ def test_mpc_rejects_an_unknown_solver(building):
 
 
 def test_mpc_improves_with_lookahead_and_mpcc_beats_rbc(tou_day, building):
+    """And OPT, the open-loop optimum with the whole day in view, is no worse than any of them, day by day."""
+    opt_cost = simulate(OPT(building, progress=False), tou_day, building).daily_cost
     costs = {}
     for K in (3, 12, 48):
         ctrl = MPC(building)
-        costs[K] = simulate(ctrl, tou_day, building, lookahead=K).daily_cost.mean()
+        daily = simulate(ctrl, tou_day, building, lookahead=K).daily_cost
+        assert np.all(opt_cost <= daily * (1 + 1e-6))
+        costs[K] = daily.mean()
         assert ctrl.failures == 0
     assert costs[12] <= costs[3] * 1.005 and costs[48] <= costs[12] * 1.005
     assert costs[48] < costs[3] * 0.98  # the longer view pre-cools for the peak: a real gain
@@ -91,9 +97,10 @@ def test_mpc_improves_with_lookahead_and_mpcc_beats_rbc(tou_day, building):
                                                        ["18:00", 27.5]], "p_flow": 0.5, "p_temp": 1.0}})
     rbc_cost = simulate(rbc, tou_day, building).daily_cost.mean()
     mpcc = MPCC(building)
-    mpcc_cost = simulate(mpcc, tou_day, building, lookahead=48).daily_cost.mean()
+    mpcc_daily = simulate(mpcc, tou_day, building, lookahead=48).daily_cost
     assert mpcc.failures == 0
-    assert mpcc_cost < rbc_cost
+    assert mpcc_daily.mean() < rbc_cost
+    assert np.all(opt_cost <= mpcc_daily * (1 + 1e-6)) and opt_cost.mean() < rbc_cost
 
 
 @pytest.fixture(scope="module")

@@ -36,6 +36,15 @@ def test_rtp_charges_rtp_and_shows_dap(inputs):
     assert np.array_equal(p.price[0], rows["RTP"].to_numpy())
     assert np.array_equal(p.price_forecast[0], rows["DAP"].to_numpy())
     assert not np.array_equal(p.price, p.price_forecast)
+    assert (p.price[0, 168], p.price_forecast[0, 168]) == (4.2, 4.9)  # 14:00, read off real_time_price.csv
+
+
+def test_comfort_band_rows(inputs):
+    """Table 1's band: [20, 24.5] C from 07:00 through 18:00 (the 18:00 row included, README), else [16, 28]."""
+    sc = make_scenario(inputs, TOU(), select_days("2020-08-03", "2020-08-03"))
+    assert (sc.band_lo[83], sc.band_lo[84]) == (16.0, 20.0)  # 06:55, 07:00
+    assert (sc.band_hi[216], sc.band_hi[217]) == (24.5, 28.0)  # 18:00, 18:05
+    assert (sc.band_lo == 20.0).sum() == (sc.band_hi == 24.5).sum() == 133
 
 
 def test_bad_window_is_named():
