@@ -58,6 +58,8 @@ def test_data_group_picks_the_weather_file():
         (["lookahead=abc"], ConfigCompositionException, "lookahead=abc"),
         (["days.test.limt=3"], ConfigCompositionException, "days.test.limt"),
         (["workers=0"], ConfigError, "workers=0: must be at least 1"),
+        (["days.start_step=280", "days.n_steps=20"], ConfigError,
+         "days.start_step=280, days.n_steps=20: window does not fit a day of 288 steps"),
         (["controller=opt", "+controller.startz=[mid]"], ConfigError,
          r"controller.startz: unknown key \(did you mean 'starts'\?\)"),
         (["+program.nuu=3"], ConfigError, "program.nuu: unknown key"),
@@ -136,6 +138,18 @@ def test_failed_run_is_marked_failed(store, tmp_path):
                    "baseline=false"))
     runs = _runs(store)
     assert list(runs["status"]) == ["FAILED"]
+
+
+def test_failed_config_is_run_again(store):
+    """Only FINISHED runs are reused: a FAILED (or killed) run of the same config is run again, not skipped."""
+    cfg = [*SHORT, f"mlflow.tracking_uri={store}", "controller=constant", "baseline=false"]
+    first = run(cfg_of(*cfg)).iloc[0]
+    mlflow.MlflowClient(store).set_terminated(first["run_id"], "FAILED")
+    again = run(cfg_of(*cfg)).iloc[0]
+    assert again["run_id"] != first["run_id"] and not again.get("skipped", False)
+    runs = _runs(store).set_index("run_id")
+    assert runs.loc[again["run_id"], "status"] == "FINISHED" and runs.loc[first["run_id"], "status"] == "FAILED"
+    assert again["cost_mean"] == pytest.approx(first["cost_mean"], rel=1e-12)
 
 
 @pytest.mark.slow

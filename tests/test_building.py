@@ -177,3 +177,7 @@ def test_linear_pattern_is_each_zone_its_neighbour_its_flow_and_the_supply(build
 def test_building_rejects_bad_bounds(model):
     with pytest.raises(ValueError, match="u_min > u_max for T_supply"):
         phy.Building.from_model(model, u_min=[0.22] * 4 + [0.32, 17.0])
+    with pytest.raises(ValueError, match=r"building.neighbor indices must be zone indices 0..4"):
+        phy.Building.from_model(model, neighbor=[4, 4, 3, 2, 5])
+    with pytest.raises(ValueError, match=r"building.T_init must have 5 entries, got 4"):
+        phy.Building.from_model(model, T_init=[26.0] * 4)

@@ -116,6 +116,30 @@ def test_simulator_clips_and_conserves(short_tou, building):
     assert np.allclose(k["cost"], r.daily_cost)
 
 
+class Broken:
+    """Returns what a buggy controller might: ``actions`` for every day."""
+
+    name = "broken"
+
+    def __init__(self, actions):
+        self.actions = actions
+
+    def reset(self, scenario):
+        pass
+
+    def act(self, obs):
+        return self.actions
+
+
+def test_simulator_refuses_bad_actions(short_tou, building):
+    nan = np.tile(building.u_min_power, (2, 1))
+    nan[1, 5] = np.nan
+    with pytest.raises(ValueError, match=r"controller returned non-finite actions"):
+        simulate(Broken(nan), short_tou, building)
+    with pytest.raises(ValueError, match=r"controller returned actions of shape \(6,\), expected \(2, 6\)"):
+        simulate(Broken(building.u_min_power), short_tou, building)
+
+
 def test_rbc_rule_and_grid_search(short_tou, building):
     sp = setpoint_profile([["00:00", 27.5], ["10:30", 21.0], ["12:00", 24.0]], short_tou.times)
     assert sp[0] == 27.5 and sp[6] == 21.0 and sp[24] == 24.0  # 10:00, 10:30, 12:00

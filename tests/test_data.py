@@ -13,7 +13,7 @@ import pytest
 
 from lbcx.data import DataError, select_days
 from lbcx.data.fetch import fetch, load_model, safe_unpickle
-from lbcx.data.series import load_exogenous
+from lbcx.data.series import load_comfort_band, load_exogenous
 from lbcx.data.weather import GainsModel, generate
 
 
@@ -136,3 +136,23 @@ def test_cache_is_reused(tmp_path, monkeypatch):
     p2 = cached_exogenous(GainsModel(shgc=0.5), "2020-08-01", "2020-08-02", tmp_path)
     assert p2 != p1
     shutil.rmtree(tmp_path)
+
+
+def test_bad_comfort_band_names_file_and_column(tmp_path):
+    src = Path(os.environ["LBCX_DATA_DIR"]) / "comfort-band.csv"
+    df = pd.read_csv(src, index_col=0)
+    lo, hi = load_comfort_band(src)
+    assert (lo.min(), lo.max(), hi.min(), hi.max()) == (16.0, 20.0, 24.5, 28.0)
+    df.iloc[100, 0] = 30.0  # comfort_min above comfort_max at 08:20
+    bad = tmp_path / "comfort-band.csv"
+    df.to_csv(bad)
+    with pytest.raises(DataError, match=rf"{bad}: column 'comfort_min' exceeds 'comfort_max'"):
+        load_comfort_band(bad)
+
+
+def test_rtp_days_outside_the_price_file_are_named(inputs):
+    from lbcx.programs import RTP
+
+    times = pd.date_range("2021-08-03", periods=288, freq="5min")
+    with pytest.raises(DataError, match=r"real_time_price.csv: no price for 288 selected steps \(first 2021-08-03"):
+        RTP().profiles(times, 1, inputs.prices)

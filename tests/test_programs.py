@@ -52,6 +52,8 @@ def test_bad_window_is_named():
         TOU(peak_start="19:00").profiles(DAY, 1)
     with pytest.raises(ValueError, match=r"program.event_start='12h30': expected HH:MM"):
         PC(event_start="12h30").profiles(DAY, 1)
+    with pytest.raises(ValueError, match=r"program.nu=-1.0: must be >= 0"):
+        PC(nu=-1.0).profiles(DAY, 1)
 
 
 def test_observation_is_causal_and_truncated(inputs, building):
