@@ -23,7 +23,8 @@ test-quick:
 lint:
 	$(BIN)/ruff check .
 
-# OPT wall time per day beside the paper's, simulator throughput.
+# Every benchmark section beside the paper's numbers: about 2 hours, most of it the MPC-CL and RLC
+# training runs.  BENCH_ARGS="opt sim mpc": the solver timings alone, about 10 minutes.
 bench:
 	$(BIN)/python -m lbcx.bench $(BENCH_ARGS)
 

@@ -17,7 +17,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from lbcx import config as schema
-from lbcx.building.physics import Building
+from lbcx.building.physics import N_ACTIONS, Building
 from lbcx.data import GainsModel, Inputs, load_inputs, select_days
 from lbcx.data.series import STEPS_PER_DAY
 from lbcx.metrics import daily_kpis
@@ -55,6 +55,9 @@ def validate(cfg: DictConfig) -> None:
     if not isinstance(k, int) or not 1 <= k <= STEPS_PER_DAY:
         raise ConfigError(f"lookahead={k}: must be an integer number of 5-minute steps in 1..{STEPS_PER_DAY}")
     lo, hi = cfg.building.params.u_min, cfg.building.params.u_max
+    for key, v in (("u_min", lo), ("u_max", hi)):
+        if len(v) != N_ACTIONS:
+            raise ConfigError(f"building.params.{key}: {len(v)} entries, expected {N_ACTIONS} (m_1..m_5, T_supply)")
     for i, (a, b) in enumerate(zip(lo, hi, strict=True)):
         if a > b:
             raise ConfigError(f"building.params.u_min[{i}]={a} > building.params.u_max[{i}]={b}")

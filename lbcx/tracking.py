@@ -63,12 +63,33 @@ def _git_commit() -> str:
         return "unknown"
 
 
+def file_digest(path: str | Path) -> str:
+    """sha256 of a file's bytes (16 hex digits): what a run read, not what the file is called."""
+    with open(path, "rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()[:16]
+
+
+def input_digests(exp: Experiment, controller: dict[str, Any]) -> dict[str, str]:
+    """The contents of the files a run reads beyond the pinned upstream ones: the exogenous data
+    (generated or the user's CSV) and any controller setting naming a file (replay's schedule).
+
+    Part of the config hash, so an edited file is not taken for the finished run of its old contents,
+    and two sites' files of the same name are two configs.
+    """
+    out = {"exogenous": file_digest(exp.inputs.exogenous_path)}
+    for k, v in sorted(controller.items()):
+        if isinstance(v, str) and v and Path(v).is_file():
+            out[f"controller.{k}"] = file_digest(v)
+    return out
+
+
 def baseline_key(cfg: DictConfig, exp: Experiment) -> str:
-    """Hash of what OPT's test cost depends on: program, building, data and test days."""
+    """Hash of what OPT's test cost depends on: program, building, data (the exogenous file's
+    contents) and test days."""
     parts = {
         "program": OmegaConf.to_container(cfg.program, resolve=True),
         "building": OmegaConf.to_container(cfg.building, resolve=True),
-        "exogenous": exp.inputs.exogenous_path.name,
+        "exogenous": file_digest(exp.inputs.exogenous_path),
         "days": [d.strftime("%Y-%m-%d") for d in exp.test_days],
         "window": [cfg.days.start_step, cfg.days.n_steps],
     }
@@ -79,9 +100,12 @@ def baseline_key(cfg: DictConfig, exp: Experiment) -> str:
 UNHASHED = ("progress", "force", "workers", "mlflow", "hydra")
 
 
-def config_hash(full: dict[str, Any]) -> str:
-    """Hash of the resolved config that determines a run's results (tag ``config_hash``)."""
+def config_hash(full: dict[str, Any], inputs: dict[str, str] | None = None) -> str:
+    """Hash of the resolved config that determines a run's results, with the digests of the files it
+    reads (:func:`input_digests`; tag ``config_hash``)."""
     parts = {k: v for k, v in full.items() if k not in UNHASHED}
+    if inputs:
+        parts["inputs"] = inputs
     parts["data"] = {k: v for k, v in dict(parts.get("data", {})).items() if k != "dir"}
     trainer = dict(parts.get("trainer") or {})
     trainer.pop("resume_from", None)  # a resumed run computes what the interrupted one would have
@@ -211,7 +235,8 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str,
     full = OmegaConf.to_container(cfg, resolve=True)
     full["controller"] = OmegaConf.to_container(controller_cfg, resolve=True)
     run_name = f"{name}-{cfg.program.name}-K{cfg.lookahead}"
-    h = config_hash(full)
+    inputs = input_digests(exp, full["controller"])
+    h = config_hash(full, inputs)
     prev = previous_runs(h)
     done = prev[prev["status"] == "FINISHED"] if len(prev) else prev
     if len(done) and not cfg.force:
@@ -228,7 +253,8 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str,
         full["controller"]["trainer"]["resume_from"] = resume
     with mlflow.start_run(run_name=run_name) as run:
         mlflow.set_tags({"controller": name, "program": cfg.program.name, "lookahead": cfg.lookahead,
-                         "git_commit": _git_commit(), "baseline_key": key, "seed": cfg.seed, "config_hash": h})
+                         "git_commit": _git_commit(), "baseline_key": key, "seed": cfg.seed, "config_hash": h,
+                         **{f"input_sha256.{k}": v for k, v in inputs.items()}})
         params = {k: str(v)[:500] for k, v in _flatten(full).items() if not k.startswith("hydra")}
         mlflow.log_params(params)
         mlflow.log_text(OmegaConf.to_yaml(OmegaConf.create(full)), "config.yaml")
@@ -312,6 +338,7 @@ def run(cfg: DictConfig) -> pd.DataFrame:
     rows = []
     baseline = find_baseline(key)
     if baseline is None and cfg.baseline and cfg.controller.name != "opt":
+        exp.controller(cfg.controller)  # a bad controller setting fails now, not after OPT's days
         opt_cfg = OmegaConf.load(CONF_DIR / "controller" / "opt.yaml")
         opt_cfg.pop("defaults", None)
         opt_cfg.progress = cfg.progress

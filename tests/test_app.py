@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import mlflow
+import pandas as pd
 import pytest
 from hydra.errors import ConfigCompositionException, MissingConfigException
 
@@ -58,6 +59,8 @@ def test_data_group_picks_the_weather_file():
         (["lookahead=abc"], ConfigCompositionException, "lookahead=abc"),
         (["days.test.limt=3"], ConfigCompositionException, "days.test.limt"),
         (["workers=0"], ConfigError, "workers=0: must be at least 1"),
+        (["building.params.u_min=[0.22,0.22]"], ConfigError, r"building.params.u_min: 2 entries, expected 6"),
+        (["days.test.dates=[2020-08-05,2020-08-05]"], ConfigError, "days.test.dates: 2020-08-05 given more than once"),
         (["days.start_step=280", "days.n_steps=20"], ConfigError,
          "days.start_step=280, days.n_steps=20: window does not fit a day of 288 steps"),
         (["controller=opt", "+controller.startz=[mid]"], ConfigError,
@@ -150,6 +153,47 @@ def test_failed_config_is_run_again(store):
     runs = _runs(store).set_index("run_id")
     assert runs.loc[again["run_id"], "status"] == "FINISHED" and runs.loc[first["run_id"], "status"] == "FAILED"
     assert again["cost_mean"] == pytest.approx(first["cost_mean"], rel=1e-12)
+
+
+def _site_csv(inputs, folder: Path, warmer: float) -> Path:
+    """31 July (a train day) and 1 August (a test day) of the generated inputs as a user CSV, ``warmer`` C hotter."""
+    df = inputs.exogenous.loc["2020-07-31":"2020-08-01"].copy()
+    df["T_oa"] += warmer
+    folder.mkdir()
+    df.to_csv(folder / "weather.csv")
+    return folder / "weather.csv"
+
+
+def test_runs_are_keyed_on_file_contents_not_names(store, tmp_path, inputs):
+    """Two sites' weather files of the same name are two baselines; an edited replay schedule is a new run."""
+    a, b = _site_csv(inputs, tmp_path / "site_a", 0.0), _site_csv(inputs, tmp_path / "site_b", 6.0)
+    base = [*SHORT, f"mlflow.tracking_uri={store}", "data=csv", "controller=constant", "days.train.start=2020-07-31"]
+    ra = run(cfg_of(*base, f"data.exogenous_csv={a}"))
+    rb = run(cfg_of(*base, f"data.exogenous_csv={b}"))
+    assert list(rb["controller"]) == ["opt", "constant"]  # site B's own OPT, not site A's
+    assert rb["cost_mean"].iloc[0] > ra["cost_mean"].iloc[0]  # 6 C warmer outside costs more
+    rel = rb["cost_mean"].iloc[1] / rb["cost_mean"].iloc[0] - 1
+    assert rb["rel_error_vs_opt"].iloc[1] == pytest.approx(rel)
+    # Replay: the same path with other contents is not the finished run of the old ones.
+    sched = tmp_path / "schedule.csv"
+    rows = [{"date": "2020-08-01", "step": t, "m_1": 1.0, "m_2": 1.0, "m_3": 1.0, "m_4": 1.0, "m_5": 1.5,
+             "T_supply": 13.0} for t in range(288)]
+    pd.DataFrame(rows).to_csv(sched, index=False)
+    rep = [*SHORT, f"mlflow.tracking_uri={store}", "controller=replay", f"controller.path={sched}", "baseline=false"]
+    first = run(cfg_of(*rep)).iloc[0]
+    assert run(cfg_of(*rep)).iloc[0]["skipped"]  # unchanged: reused
+    pd.DataFrame([{**r, "T_supply": 11.0} for r in rows]).to_csv(sched, index=False)
+    edited = run(cfg_of(*rep)).iloc[0]
+    assert edited["run_id"] != first["run_id"] and not edited.get("skipped", False)
+    assert edited["cost_mean"] != pytest.approx(first["cost_mean"], rel=1e-6)
+    tags = mlflow.MlflowClient(store).get_run(edited["run_id"]).data.tags
+    assert len(tags["input_sha256.controller.path"]) == 16
+
+
+def test_a_bad_controller_setting_fails_before_the_baseline(store):
+    with pytest.raises(Exception, match=r"controller.path=/no/such\.csv: file not found"):
+        run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}", "controller=replay", "controller.path=/no/such.csv"))
+    assert len(_runs(store)) == 0  # no OPT computed (and no FAILED run) for a typo
 
 
 @pytest.mark.slow

@@ -124,6 +124,8 @@ def test_select_days_errors():
     assert len(select_days("2020-07-01", "2020-07-31", limit=3)) == 3
     with pytest.raises(ValueError, match="matches no day"):
         select_days("2020-08-05", "2020-08-01")
+    with pytest.raises(ValueError, match=r"days.test.dates: 2020-08-05 given more than once"):
+        select_days("", "", dates=["2020-08-05", "2020-08-06", "2020-08-05"], key="days.test")
 
 
 def test_cache_is_reused(tmp_path, monkeypatch):

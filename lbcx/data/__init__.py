@@ -70,6 +70,9 @@ def select_days(start: str, end: str, limit: int | None = None, dates: list[str]
     """Days from ``start`` to ``end`` inclusive (or an explicit ``dates`` list), first ``limit`` of them."""
     if dates:
         days = [pd.Timestamp(d).normalize() for d in dates]
+        twice = sorted({d.strftime("%Y-%m-%d") for d in days if days.count(d) > 1})
+        if twice:  # a day twice would be simulated twice and weigh double in every mean
+            raise ValueError(f"{key}.dates: {', '.join(twice)} given more than once")
     else:
         try:
             days = list(pd.date_range(pd.Timestamp(start), pd.Timestamp(end), freq="D"))
