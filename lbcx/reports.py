@@ -13,12 +13,14 @@ the newest run per (program, controller, lookahead), and writes to ``--out``:
 * ``fig13_cost_vs_online_time.png``: mean cost against online time per day, TOU;
 * ``fig5_6_learning_curves.png``: DPC, RLC and MPC-CL training cost against
   episodes and against wall time, log axes, mean and band over lookaheads;
-* ``fig9_11_hottest_<program>.png``: the hottest test day, OPT beside the best
-  controller (Figures 9-11);
+* ``fig9_11_hottest_<program>_<controller>.png``: the hottest test day, OPT beside
+  the best controller (Figures 9-11);
 * ``fig12_pc_daily_cost.png``: PC daily cost of each controller with the daily
   mean outdoor temperature (Figure 12);
-* ``index.md``: every table and figure with a line of context, and the list of
-  expected runs that are missing (named, never dropped silently).
+* ``index.md``: every table and figure with a line of context, the list of
+  expected runs that are missing (named, never dropped silently), and the runs
+  left out because they ran on another building, data or days than their
+  program's newest OPT run.
 """
 
 from __future__ import annotations
@@ -48,7 +50,13 @@ K_FREE = ("opt", "rbc", "replay", "constant")
 
 
 def load_runs(store: str) -> pd.DataFrame:
-    """Newest FINISHED run per (program, controller, lookahead) in every ``lbcx-*`` experiment."""
+    """Newest FINISHED run per (program, controller, lookahead) in every ``lbcx-*`` experiment, of one
+    setting per program: the building, data and days of the program's newest OPT run (tag
+    ``baseline_key``).  A one-day run on another site beside the paper grid is left out, and said to be
+    (``runs.attrs["left_out"]``), rather than mixed into its tables.
+    """
+    if store.startswith("sqlite:///") and not Path(store.removeprefix("sqlite:///")).is_file():
+        raise FileNotFoundError(f"--store {store}: no such file (a new, empty store would report nothing)")
     mlflow.set_tracking_uri(store)
     exps = [e.experiment_id for e in mlflow.search_experiments() if e.name.startswith("lbcx-")]
     if not exps:
@@ -59,7 +67,19 @@ def load_runs(store: str) -> pd.DataFrame:
         return runs
     runs = runs.rename(columns={"tags.controller": "controller", "tags.program": "program"})
     runs["lookahead"] = runs["tags.lookahead"].astype(int)
-    return runs.drop_duplicates(["program", "controller", "lookahead"]).reset_index(drop=True)
+    key = runs["tags.baseline_key"] if "tags.baseline_key" in runs else pd.Series("", index=runs.index)
+    keep, left_out = pd.Series(True, index=runs.index), []
+    for prog, grp in runs.groupby("program", sort=True):  # newest first within each program
+        opt = grp[grp["controller"] == "opt"]
+        ref = key[(opt if len(opt) else grp).index[0]]
+        other = grp.index[key[grp.index] != ref]
+        keep[other] = False
+        if len(other):
+            left_out.append(f"{prog}: {len(other)} finished run(s) of another building, data or days than "
+                            f"its newest OPT run (baseline_key {ref}): {', '.join(runs.loc[other, 'run_id'])}")
+    out = runs[keep].drop_duplicates(["program", "controller", "lookahead"]).reset_index(drop=True)
+    out.attrs["left_out"] = left_out
+    return out
 
 
 def _metric(runs: pd.DataFrame, name: str) -> pd.Series:
@@ -264,6 +284,8 @@ def report(store: str, out: Path) -> Path:
             context = CONTEXT.get(name) or ("Figures 9-11: the hottest test day." if "hottest" in name else "")
             lines += [f"## {name}", "", context, ""]
             lines += [(out / name).read_text(), ""] if name.endswith(".md") else [f"![{name}]({name})", ""]
+    if runs.attrs.get("left_out"):
+        lines += ["## Runs left out", ""] + [f"- {m}" for m in runs.attrs["left_out"]] + [""]
     missing = missing_runs(runs) if not runs.empty else []
     lines += ["## Missing runs of the paper grid", ""]
     lines += [f"- {m}" for m in missing] or ["None."]
@@ -279,10 +301,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", default="runs/reports")
     args = parser.parse_args(argv)
     out = Path(args.out)
+    try:
+        runs = load_runs(args.store)
+    except FileNotFoundError as err:
+        parser.error(str(err))
     if "report" in args.what:
         print(report(args.store, out))
         return
-    runs = load_runs(args.store)
     if "tables" in args.what:
         tables(runs, out)
     if "figures" in args.what:

@@ -49,3 +49,26 @@ def test_smoke_grid_then_report(tmp_path):
     text = index.read_text()
     assert "Missing runs of the paper grid" in text and "tou/mpc/K=48" in text  # named, not dropped
     assert "tou/mpc/K=3" not in missing_runs(load_runs(store))
+
+
+def _fake_run(program: str, controller: str, lookahead: int, key: str, cost: float) -> str:
+    mlflow.set_experiment(f"lbcx-{program}")
+    with mlflow.start_run() as r:
+        mlflow.set_tags({"controller": controller, "program": program, "lookahead": lookahead, "baseline_key": key})
+        mlflow.log_metrics({"test/cost_mean": cost, "test/rel_error_vs_opt": 0.0})
+    return r.info.run_id
+
+
+def test_report_keeps_one_setting_per_program_and_names_the_rest(tmp_path):
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    opt = _fake_run("tou", "opt", 12, "greensboro", 800.0)
+    rbc = _fake_run("tou", "rbc", 12, "greensboro", 900.0)
+    miami = _fake_run("tou", "rbc", 12, "miami", 1500.0)  # newer, but another site: not the grid's RBC
+    runs = load_runs(store)
+    assert set(runs["run_id"]) == {opt, rbc}
+    assert runs.attrs["left_out"] == [f"tou: 1 finished run(s) of another building, data or days than its newest "
+                                      f"OPT run (baseline_key greensboro): {miami}"]
+    assert miami in report(store, tmp_path / "reports").read_text()
+    with pytest.raises(FileNotFoundError, match=r"--store sqlite:///\S+/typo.db: no such file"):
+        load_runs(f"sqlite:///{tmp_path}/typo.db")
