@@ -73,9 +73,15 @@ def validate(cfg: DictConfig) -> None:
                                  "building.gains"),
     ]
     trainer_defaults = schema.trainer_defaults(cfg.controller)
-    if trainer_defaults is not None:
-        problems.append(schema.unknown_keys([str(k) for k in cfg.trainer if k != "name"], list(trainer_defaults),
-                                            "trainer"))
+    trainer_name, trainer_keys = cfg.trainer.get("name", "none"), [str(k) for k in cfg.trainer if k != "name"]
+    if trainer_defaults is None and trainer_name != "none":
+        # It would be ignored, yet be part of the config hash: the same run twice under two hashes.
+        problems.append(f"trainer={trainer_name}: controller={cfg.controller.name} takes no trainer (trainer=none)")
+    elif trainer_defaults is not None and trainer_keys and not set(trainer_keys) & set(trainer_defaults):
+        problems.append(f"trainer={trainer_name} does not fit controller={cfg.controller.name}: none of its keys "
+                        f"{sorted(trainer_keys)} is one of {sorted(trainer_defaults)}")
+    elif trainer_defaults is not None:
+        problems.append(schema.unknown_keys(trainer_keys, list(trainer_defaults), "trainer"))
     if (msg := next((p for p in problems if p), None)) is not None:
         raise ConfigError(msg)
     if cfg.workers < 1:

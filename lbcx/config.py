@@ -129,7 +129,7 @@ def check_target_keys(node: DictConfig, where: str, bound: tuple[str, ...] = ())
 
 
 def trainer_defaults(node: DictConfig) -> dict[str, Any] | None:
-    """The trainer keys a controller class declares (``trainer_defaults``), if it is a learner."""
+    """The trainer keys a controller class declares (``trainer_defaults``); None: it takes no trainer."""
     try:
         return getattr(get_object(node.get("_target_")), "trainer_defaults", None)
     except Exception:  # reported by check_target_keys

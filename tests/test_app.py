@@ -60,6 +60,8 @@ def test_data_group_picks_the_weather_file():
         (["days.test.limt=3"], ConfigCompositionException, "days.test.limt"),
         (["workers=0"], ConfigError, "workers=0: must be at least 1"),
         (["building.params.u_min=[0.22,0.22]"], ConfigError, r"building.params.u_min: 2 entries, expected 6"),
+        (["controller=opt", "trainer=rbc_grid"], ConfigError, "trainer=rbc_grid: controller=opt takes no trainer"),
+        (["controller=rbc", "trainer=dpc"], ConfigError, r"trainer=dpc does not fit controller=rbc: none of its keys"),
         (["days.test.dates=[2020-08-05,2020-08-05]"], ConfigError, "days.test.dates: 2020-08-05 given more than once"),
         (["days.start_step=280", "days.n_steps=20"], ConfigError,
          "days.start_step=280, days.n_steps=20: window does not fit a day of 288 steps"),

@@ -14,7 +14,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pandas as pd
@@ -56,6 +56,8 @@ class RBC:
     trainer: Mapping[str, Any] | None = None
     progress: bool = False
     name: str = "rbc"
+    #: The trainer keys it reads (the app refuses others): ``trainer=rbc_grid``'s grid.
+    trainer_defaults: ClassVar[dict[str, Any]] = {"grid": None}
     _sp_hi: np.ndarray | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
