@@ -106,6 +106,10 @@ def test_training_tracks_checkpoints_and_resumes(tmp_path, monkeypatch):
     again = run(compose_config([*TRAIN, f"controller.checkpoint={rid}", f"mlflow.tracking_uri={uri}"])).iloc[0]
     assert again["cost_mean"] == pytest.approx(first["cost_mean"], rel=1e-6)
     assert client.get_run(again["run_id"]).data.metrics["train/time_s"] < 5
+    # Another network than the checkpoint's is one clear error naming the setting, not torch's size mismatch.
+    other = [*TRAIN, f"controller.checkpoint={rid}", "controller.hidden=[8]", f"mlflow.tracking_uri={uri}"]
+    with pytest.raises(ValueError, match=r"layers \[16\], this config builds \[8\]: set controller.hidden=\[16\]"):
+        run(compose_config(other))
 
 
 def test_interrupted_learner_is_resumed_on_rerun(tmp_path, monkeypatch):

@@ -161,6 +161,11 @@ class DPC(PolicyLearner):
         if ckpt.get("features") != self.features.size:
             raise ValueError(f"checkpoint has {ckpt.get('features')} input features, this program and "
                              f"lookahead need {self.features.size}")
+        # The hidden sizes the checkpoint's network has (each layer's weight is [out, in]; the last is the output).
+        sizes = [int(v.shape[0]) for k, v in ckpt["policy"].items() if k.endswith(".weight")][:-1]
+        if sizes != self.hidden_layers:
+            raise ValueError(f"checkpoint's policy has hidden layers {sizes}, this config builds {self.hidden_layers}: "
+                             f"set controller.hidden={sizes}")
         self.policy.load_state_dict(ckpt["policy"])
         self.optimizer.load_state_dict(ckpt["optimizer"])
         self.history = list(ckpt.get("history", []))
