@@ -74,9 +74,10 @@ def validate(cfg: DictConfig) -> None:
     ]
     trainer_defaults = schema.trainer_defaults(cfg.controller)
     trainer_name, trainer_keys = cfg.trainer.get("name", "none"), [str(k) for k in cfg.trainer if k != "name"]
-    if trainer_defaults is None and trainer_name != "none":
+    if trainer_defaults is None and (trainer_name != "none" or trainer_keys):
         # It would be ignored, yet be part of the config hash: the same run twice under two hashes.
-        problems.append(f"trainer={trainer_name}: controller={cfg.controller.name} takes no trainer (trainer=none)")
+        problems.append(f"trainer={trainer_name}{' with ' + ', '.join(sorted(trainer_keys)) if trainer_keys else ''}: "
+                        f"controller={cfg.controller.name} takes no trainer (trainer=none)")
     elif trainer_defaults is not None and trainer_keys and not set(trainer_keys) & set(trainer_defaults):
         problems.append(f"trainer={trainer_name} does not fit controller={cfg.controller.name}: none of its keys "
                         f"{sorted(trainer_keys)} is one of {sorted(trainer_defaults)}")

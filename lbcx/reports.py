@@ -19,8 +19,8 @@ the newest run per (program, controller, lookahead), and writes to ``--out``:
   mean outdoor temperature (Figure 12);
 * ``index.md``: every table and figure with a line of context, the list of
   expected runs that are missing (named, never dropped silently), and the runs
-  left out because they ran on another building, data or days than their
-  program's newest OPT run.
+  left out because they ran on another building, data or days than most of
+  their program's runs.
 """
 
 from __future__ import annotations
@@ -51,9 +51,10 @@ K_FREE = ("opt", "rbc", "replay", "constant")
 
 def load_runs(store: str) -> pd.DataFrame:
     """Newest FINISHED run per (program, controller, lookahead) in every ``lbcx-*`` experiment, of one
-    setting per program: the building, data and days of the program's newest OPT run (tag
-    ``baseline_key``).  A one-day run on another site beside the paper grid is left out, and said to be
-    (``runs.attrs["left_out"]``), rather than mixed into its tables.
+    setting per program: the building, data and days (tag ``baseline_key``) with the most
+    (controller, lookahead) cells, ties to the newest.  A one-day run on another site beside the paper
+    grid (with the OPT run it brings along, which is newer than the grid's) is left out, and said to
+    be (``runs.attrs["left_out"]``), rather than mixed into its tables.
     """
     if store.startswith("sqlite:///") and not Path(store.removeprefix("sqlite:///")).is_file():
         raise FileNotFoundError(f"--store {store}: no such file (a new, empty store would report nothing)")
@@ -70,13 +71,14 @@ def load_runs(store: str) -> pd.DataFrame:
     key = runs["tags.baseline_key"] if "tags.baseline_key" in runs else pd.Series("", index=runs.index)
     keep, left_out = pd.Series(True, index=runs.index), []
     for prog, grp in runs.groupby("program", sort=True):  # newest first within each program
-        opt = grp[grp["controller"] == "opt"]
-        ref = key[(opt if len(opt) else grp).index[0]]
+        cells = grp.assign(key=key[grp.index]).drop_duplicates(["key", "controller", "lookahead"])
+        counts = cells["key"].value_counts(sort=False)  # keys in order of first (newest) appearance
+        ref = counts.index[int(np.argmax(counts.to_numpy()))]
         other = grp.index[key[grp.index] != ref]
         keep[other] = False
         if len(other):
-            left_out.append(f"{prog}: {len(other)} finished run(s) of another building, data or days than "
-                            f"its newest OPT run (baseline_key {ref}): {', '.join(runs.loc[other, 'run_id'])}")
+            left_out.append(f"{prog}: {len(other)} finished run(s) of another building, data or days than the "
+                            f"{counts[ref]} cells of baseline_key {ref}: {', '.join(runs.loc[other, 'run_id'])}")
     out = runs[keep].drop_duplicates(["program", "controller", "lookahead"]).reset_index(drop=True)
     out.attrs["left_out"] = left_out
     return out
@@ -305,6 +307,8 @@ def main(argv: list[str] | None = None) -> None:
         runs = load_runs(args.store)
     except FileNotFoundError as err:
         parser.error(str(err))
+    for line in runs.attrs.get("left_out", []):
+        log.warning("left out of the report: %s", line)
     if "report" in args.what:
         print(report(args.store, out))
         return

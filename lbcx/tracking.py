@@ -78,9 +78,16 @@ def input_digests(exp: Experiment, controller: dict[str, Any]) -> dict[str, str]
     """
     out = {"exogenous": file_digest(exp.inputs.exogenous_path)}
     for k, v in sorted(controller.items()):
-        if isinstance(v, str) and v and Path(v).is_file():
+        if isinstance(v, str) and ("/" in v or "." in v) and _is_file(v):  # a path, not a name like "cpu"
             out[f"controller.{k}"] = file_digest(v)
     return out
+
+
+def _is_file(v: str) -> bool:
+    try:
+        return Path(v).is_file()
+    except OSError:  # e.g. a long string setting: ENAMETOOLONG
+        return False
 
 
 def baseline_key(cfg: DictConfig, exp: Experiment) -> str:

@@ -62,13 +62,16 @@ def _fake_run(program: str, controller: str, lookahead: int, key: str, cost: flo
 def test_report_keeps_one_setting_per_program_and_names_the_rest(tmp_path):
     store = f"sqlite:///{tmp_path}/mlflow.db"
     mlflow.set_tracking_uri(store)
-    opt = _fake_run("tou", "opt", 12, "greensboro", 800.0)
-    rbc = _fake_run("tou", "rbc", 12, "greensboro", 900.0)
-    miami = _fake_run("tou", "rbc", 12, "miami", 1500.0)  # newer, but another site: not the grid's RBC
+    grid = [_fake_run("tou", c, k, "greensboro", 800.0 + k) for c, k in (("opt", 12), ("rbc", 12), ("mpc", 3))]
+    # A side run on another site, newer, with the OPT baseline run() computes for it first: not the grid's.
+    miami = [_fake_run("tou", "opt", 12, "miami", 1400.0), _fake_run("tou", "rbc", 12, "miami", 1500.0)]
     runs = load_runs(store)
-    assert set(runs["run_id"]) == {opt, rbc}
-    assert runs.attrs["left_out"] == [f"tou: 1 finished run(s) of another building, data or days than its newest "
-                                      f"OPT run (baseline_key greensboro): {miami}"]
-    assert miami in report(store, tmp_path / "reports").read_text()
+    assert set(runs["run_id"]) == set(grid)
+    assert runs.attrs["left_out"] == [f"tou: 2 finished run(s) of another building, data or days than the 3 "
+                                      f"cells of baseline_key greensboro: {miami[1]}, {miami[0]}"]
+    assert miami[0] in report(store, tmp_path / "reports").read_text()
+    # Equal cells: the newest setting wins.
+    m3 = _fake_run("tou", "mpc", 3, "miami", 1600.0)
+    assert set(load_runs(store)["run_id"]) == {*miami, m3}
     with pytest.raises(FileNotFoundError, match=r"--store sqlite:///\S+/typo.db: no such file"):
         load_runs(f"sqlite:///{tmp_path}/typo.db")
