@@ -256,6 +256,8 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str,
     resume = _interrupted_with_checkpoint(prev, controller_cfg)
     if resume is not None:
         log.info("%s: resuming the interrupted run %s from its last checkpoint", run_name, resume)
+        if prev.set_index("run_id").loc[resume, "status"] == "RUNNING":  # killed: it never ended itself
+            mlflow.MlflowClient().set_terminated(resume, "KILLED")
         controller_cfg = OmegaConf.merge(controller_cfg, {"trainer": {"resume_from": resume}})
         full["controller"]["trainer"]["resume_from"] = resume
     with mlflow.start_run(run_name=run_name) as run:

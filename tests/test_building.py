@@ -181,3 +181,5 @@ def test_building_rejects_bad_bounds(model):
         phy.Building.from_model(model, neighbor=[4, 4, 3, 2, 5])
     with pytest.raises(ValueError, match=r"building.T_init must have 5 entries, got 4"):
         phy.Building.from_model(model, T_init=[26.0] * 4)
+    with pytest.raises(ValueError, match=r"building.comfort_penalty=-1.0: must be >= 0"):
+        phy.Building.from_model(model, comfort_penalty=-1.0)

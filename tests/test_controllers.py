@@ -102,6 +102,23 @@ def test_replay_errors(tmp_path, short_tou):
         Replay(str(path))
 
 
+def test_replay_says_how_much_the_plant_clips(opt_run, short_tou, building, tmp_path, caplog):
+    path = tmp_path / "sched.csv"
+    u = opt_run[1].u.copy()
+    u[0, :3, 0] = 50.0  # three steps of m_1 far above 2.2 kg/s
+    u[1, 5, 5] = -40.0  # one supply temperature below 10 C
+    write_schedule(path, short_tou, u)
+    with caplog.at_level("WARNING", logger="lbcx.controllers.replay"):
+        Replay(str(path), building)
+    assert f"{path}: 4 of {u.size} values outside the action box, clipped by the plant: m_1 (3), T_supply (1)" \
+        in caplog.text
+    caplog.clear()
+    write_schedule(path, short_tou, opt_run[1].u)  # OPT's own actions: inside the box
+    with caplog.at_level("WARNING", logger="lbcx.controllers.replay"):
+        Replay(str(path), building)
+    assert "outside the action box" not in caplog.text
+
+
 def test_simulator_clips_and_conserves(short_tou, building):
     big = Constant(building, [5.0, 5.0, 5.0, 5.0, 5.0, 0.0])
     r = simulate(big, short_tou, building)

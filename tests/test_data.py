@@ -85,6 +85,10 @@ def test_user_csv_roundtrip(exo_csv):
         (lambda d: d.drop(index=d.index[100:103]), r"exo.csv: index gap of 0 days 00:20:00"),
         (lambda d: d.iloc[::2], r"exo.csv: index gap of 0 days 00:10:00"),
         (lambda d: d.set_axis(pd.date_range("2020-08-01", periods=len(d), freq="7min")), r"exo.csv: index step of"),
+        # Other units: every cost computed from them would be meaningless.
+        (lambda d: d.assign(Q_solar_2=d["Q_solar_2"] * 1000), r"exo.csv: column 'Q_solar_2' is \S+ at 2020-08-01 "
+         r"\S+, outside -50..100: expected kW \(in W\?\)"),
+        (lambda d: d.assign(T_oa=d["T_oa"] * 1.8 + 32), r"exo.csv: column 'T_oa' is \S+ at .* expected C \(in F\?\)"),
     ],
 )
 def test_bad_user_csv(exo_csv, mutate, message):

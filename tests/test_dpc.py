@@ -126,6 +126,20 @@ def test_interrupted_learner_is_resumed_on_rerun(tmp_path, monkeypatch):
     assert [m.step for m in client.get_metric_history(second["run_id"], "train/cost_mean")] == [2, 4]
 
 
+def test_a_killed_run_is_marked_killed_by_the_run_that_resumes_it(tmp_path, monkeypatch):
+    """Killed outright, a run never ends itself: it stays RUNNING in the store until its config is re-run."""
+    monkeypatch.chdir(tmp_path)
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    cfg = [*TRAIN, "trainer.epochs=2", f"mlflow.tracking_uri={uri}"]
+    first = run(compose_config(cfg)).iloc[0]
+    client = mlflow.MlflowClient(uri)
+    client.update_run(first["run_id"], status="RUNNING")  # as if killed after its last checkpoint
+    second = run(compose_config(cfg)).iloc[0]
+    assert client.get_run(second["run_id"]).data.params["controller.trainer.resume_from"] == first["run_id"]
+    assert client.get_run(first["run_id"]).info.status == "KILLED"
+    assert client.get_run(second["run_id"]).info.status == "FINISHED"
+
+
 def test_bad_checkpoint_is_one_clear_error(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     uri = f"sqlite:///{tmp_path}/mlflow.db"

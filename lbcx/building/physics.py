@@ -74,6 +74,8 @@ class Building:
             raise ValueError(f"building bounds: u_min > u_max for {', '.join(bad)}")
         if any(not 0 <= n < N_ZONES for n in self.neighbor):
             raise ValueError("building.neighbor indices must be zone indices 0..4")
+        if not self.comfort_penalty >= 0:  # a negative weight rewards discomfort (and unbounds OPT)
+            raise ValueError(f"building.comfort_penalty={self.comfort_penalty}: must be >= 0")
 
     @classmethod
     def from_model(cls, model: dict, **overrides: Any) -> Building:

@@ -8,6 +8,7 @@ Actions outside the box are clipped by the simulator, as for every controller.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,6 +18,8 @@ import pandas as pd
 from lbcx.building.physics import ACTION_NAMES, Building
 from lbcx.data.fetch import DataError
 from lbcx.scenario import Observation, Scenario
+
+log = logging.getLogger(__name__)
 
 COLUMNS = ("date", "step", *ACTION_NAMES)
 
@@ -55,12 +58,19 @@ class Replay:
     """Plays back the actions of a schedule CSV for the scenario's days."""
 
     path: str
-    building: Building | None = None  # unused: the plant clips; kept for the common constructor
+    building: Building | None = None  # the action box, to say how much of the schedule the plant clips
     name: str = "replay"
     _plan: np.ndarray | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.schedule = load_schedule(self.path)
+        if self.building is not None:
+            vals = self.schedule[list(ACTION_NAMES)].to_numpy()
+            out = (vals < self.building.lb) | (vals > self.building.ub)
+            if out.any():  # the simulator clips them, as it clips every controller's actions: say so
+                cols = [f"{c} ({n})" for c, n in zip(ACTION_NAMES, out.sum(0), strict=True) if n]
+                log.warning("%s: %d of %d values outside the action box, clipped by the plant: %s",
+                            self.path, int(out.sum()), out.size, ", ".join(cols))
 
     def reset(self, scenario: Scenario) -> None:
         steps = np.asarray((scenario.times.hour * 60 + scenario.times.minute) // 5)

@@ -102,6 +102,20 @@ def load_comfort_band(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
+#: Plausible ranges of the exogenous columns in the model's units: outdoor air in C, heat gain per
+#: zone in kW (the generated Greensboro and Miami peaks are 2-6 kW).  Outside them the file is
+#: almost surely in other units (F, W), and every cost computed from it would be meaningless.
+EXO_RANGES = {"T_oa": (-60.0, 60.0, "C (in F?)"), "Q_solar": (-50.0, 100.0, "kW (in W?)")}
+
+
 def load_exogenous(path: str | os.PathLike) -> pd.DataFrame:
-    """A user or generated exogenous file in the upstream schema (T_oa, Q_solar_1..5)."""
-    return read_5min_csv(path, EXO_NAMES)
+    """A user or generated exogenous file in the upstream schema (T_oa, Q_solar_1..5), in the model's units."""
+    df = read_5min_csv(path, EXO_NAMES)
+    for col in EXO_NAMES:
+        lo, hi, unit = EXO_RANGES["T_oa" if col == "T_oa" else "Q_solar"]
+        bad = (df[col] < lo) | (df[col] > hi)
+        if bad.any():
+            at = df.index[bad.to_numpy().argmax()]
+            raise DataError(f"{path}: column {col!r} is {df.loc[at, col]:g} at {at}, outside {lo:g}..{hi:g}: "
+                            f"expected {unit}")
+    return df
