@@ -112,31 +112,21 @@ def test_training_tracks_checkpoints_and_resumes(tmp_path, monkeypatch):
         run(compose_config(other))
 
 
-def test_interrupted_learner_is_resumed_on_rerun(tmp_path, monkeypatch):
-    """Re-running the config of a FAILED (e.g. killed) training run resumes it from its last checkpoint."""
+@pytest.mark.parametrize("left_as", ["FAILED", "RUNNING"])
+def test_interrupted_learner_is_resumed_on_rerun(left_as, tmp_path, monkeypatch):
+    """Re-running the config of an interrupted training run resumes it from its last checkpoint: a run that
+    crashed (FAILED), or one killed outright, which never ends itself (RUNNING) and is then marked KILLED."""
     monkeypatch.chdir(tmp_path)
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     cfg = [*TRAIN, "trainer.epochs=2", f"mlflow.tracking_uri={uri}"]
     first = run(compose_config(cfg)).iloc[0]
     client = mlflow.MlflowClient(uri)
-    client.set_terminated(first["run_id"], "FAILED")  # as if it had crashed after its last checkpoint
+    client.update_run(first["run_id"], status=left_as)  # as if interrupted after its last checkpoint
     second = run(compose_config(cfg)).iloc[0]
     assert second["run_id"] != first["run_id"]
     assert client.get_run(second["run_id"]).data.params["controller.trainer.resume_from"] == first["run_id"]
     assert [m.step for m in client.get_metric_history(second["run_id"], "train/cost_mean")] == [2, 4]
-
-
-def test_a_killed_run_is_marked_killed_by_the_run_that_resumes_it(tmp_path, monkeypatch):
-    """Killed outright, a run never ends itself: it stays RUNNING in the store until its config is re-run."""
-    monkeypatch.chdir(tmp_path)
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
-    cfg = [*TRAIN, "trainer.epochs=2", f"mlflow.tracking_uri={uri}"]
-    first = run(compose_config(cfg)).iloc[0]
-    client = mlflow.MlflowClient(uri)
-    client.update_run(first["run_id"], status="RUNNING")  # as if killed after its last checkpoint
-    second = run(compose_config(cfg)).iloc[0]
-    assert client.get_run(second["run_id"]).data.params["controller.trainer.resume_from"] == first["run_id"]
-    assert client.get_run(first["run_id"]).info.status == "KILLED"
+    assert client.get_run(first["run_id"]).info.status == {"FAILED": "FAILED", "RUNNING": "KILLED"}[left_as]
     assert client.get_run(second["run_id"]).info.status == "FINISHED"
 
 
