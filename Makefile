@@ -32,16 +32,17 @@ bench:
 rbc-search:
 	$(BIN)/python -m lbcx.tune_rbc
 
-# The paper's tables and figures from the MLflow store (STORE=..., default the embedded one) into runs/reports/.
+# The paper's tables and figures from the MLflow store (STORE=..., default the embedded one) into OUT=runs/reports/.
 STORE ?= sqlite:///runs/mlflow.db
+OUT ?= runs/reports
 tables:
-	$(BIN)/python -m lbcx.reports tables --store $(STORE)
+	$(BIN)/python -m lbcx.reports tables --store $(STORE) --out $(OUT)
 
 figures:
-	$(BIN)/python -m lbcx.reports figures --store $(STORE)
+	$(BIN)/python -m lbcx.reports figures --store $(STORE) --out $(OUT)
 
 report:
-	$(BIN)/python -m lbcx.reports report --store $(STORE)
+	$(BIN)/python -m lbcx.reports report --store $(STORE) --out $(OUT)
 
 clean:
 	rm -rf .pytest_cache .ruff_cache

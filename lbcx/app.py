@@ -56,6 +56,8 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(f"lookahead={k}: must be an integer number of 5-minute steps in 1..{STEPS_PER_DAY}")
     lo, hi = cfg.building.params.u_min, cfg.building.params.u_max
     for key, v in (("u_min", lo), ("u_max", hi)):
+        if not OmegaConf.is_list(v):
+            raise ConfigError(f"building.params.{key}={v}: expected a list of {N_ACTIONS} numbers (m_1..m_5, T_supply)")
         if len(v) != N_ACTIONS:
             raise ConfigError(f"building.params.{key}: {len(v)} entries, expected {N_ACTIONS} (m_1..m_5, T_supply)")
     for i, (a, b) in enumerate(zip(lo, hi, strict=True)):

@@ -60,6 +60,7 @@ def test_data_group_picks_the_weather_file():
         (["days.test.limt=3"], ConfigCompositionException, "days.test.limt"),
         (["workers=0"], ConfigError, "workers=0: must be at least 1"),
         (["building.params.u_min=[0.22,0.22]"], ConfigError, r"building.params.u_min: 2 entries, expected 6"),
+        (["building.params.u_max=3"], ConfigError, r"building.params.u_max=3: expected a list of 6 numbers"),
         (["controller=opt", "trainer=rbc_grid"], ConfigError,
          "trainer=rbc_grid with grid: controller=opt takes no trainer"),
         (["controller=opt", "+trainer.epochs=3"], ConfigError, "trainer=none with epochs: controller=opt takes no"),
