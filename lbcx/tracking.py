@@ -27,6 +27,7 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
 from lbcx.app import CONF_DIR, Experiment, build, evaluate
+from lbcx.data.fetch import file_sha256
 
 log = logging.getLogger(__name__)
 
@@ -65,8 +66,7 @@ def _git_commit() -> str:
 
 def file_digest(path: str | Path) -> str:
     """sha256 of a file's bytes (16 hex digits): what a run read, not what the file is called."""
-    with open(path, "rb") as f:
-        return hashlib.file_digest(f, "sha256").hexdigest()[:16]
+    return file_sha256(path)[:16]
 
 
 def input_digests(exp: Experiment, controller: dict[str, Any]) -> dict[str, str]:
@@ -76,7 +76,7 @@ def input_digests(exp: Experiment, controller: dict[str, Any]) -> dict[str, str]
     Part of the config hash, so an edited file is not taken for the finished run of its old contents,
     and two sites' files of the same name are two configs.
     """
-    out = {"exogenous": file_digest(exp.inputs.exogenous_path)}
+    out = {"exogenous": exp.inputs.exogenous_sha256[:16]}  # hashed once, when it was read
     for k, v in sorted(controller.items()):
         if isinstance(v, str) and ("/" in v or "." in v) and _is_file(v):  # a path, not a name like "cpu"
             out[f"controller.{k}"] = file_digest(v)
@@ -96,7 +96,7 @@ def baseline_key(cfg: DictConfig, exp: Experiment) -> str:
     parts = {
         "program": OmegaConf.to_container(cfg.program, resolve=True),
         "building": OmegaConf.to_container(cfg.building, resolve=True),
-        "exogenous": file_digest(exp.inputs.exogenous_path),
+        "exogenous": exp.inputs.exogenous_sha256[:16],
         "days": [d.strftime("%Y-%m-%d") for d in exp.test_days],
         "window": [cfg.days.start_step, cfg.days.n_steps],
     }

@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 from lbcx.data import DataError, select_days
-from lbcx.data.fetch import fetch, load_model, safe_unpickle
+from lbcx.data.fetch import fetch, file_sha256, load_model, safe_unpickle
 from lbcx.data.series import load_comfort_band, load_exogenous
 from lbcx.data.weather import GainsModel, generate
 
@@ -104,7 +104,8 @@ def test_too_few_days_names_file(exo_csv, inputs):
     from lbcx.scenario import make_scenario
 
     _, path = exo_csv
-    short = Inputs(inputs.building, inputs.prices, load_exogenous(path), path, inputs.band_lo, inputs.band_hi)
+    short = Inputs(inputs.building, inputs.prices, load_exogenous(path), path, inputs.band_lo, inputs.band_hi,
+                   file_sha256(path))
     with pytest.raises(DataError, match=r"exo.csv: exogenous data covers 0 of the 288 steps of 2020-08-04"):
         make_scenario(short, TOU(), select_days("2020-08-03", "2020-08-05"))
 

@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from lbcx.building.physics import Building
-from lbcx.data.fetch import DataError, cache_dir, fetch, load_model, safe_unpickle
+from lbcx.data.fetch import DataError, cache_dir, fetch, file_sha256, load_model, safe_unpickle
 from lbcx.data.series import STEPS_PER_DAY, load_comfort_band, load_exogenous, load_prices
 from lbcx.data.weather import GainsModel, cached_exogenous
 
@@ -36,6 +36,8 @@ class Inputs:
     exogenous_path: Path
     band_lo: np.ndarray
     band_hi: np.ndarray
+    #: sha256 of the exogenous file, taken when it was read: runs are keyed on it (lbcx.tracking).
+    exogenous_sha256: str
 
 
 def load_inputs(
@@ -62,7 +64,7 @@ def load_inputs(
     else:
         path = cached_exogenous(gains or GainsModel(), period[0], period[1], cache_dir())
     exogenous = load_exogenous(path)
-    return Inputs(building, prices, exogenous, path, lo, hi)
+    return Inputs(building, prices, exogenous, path, lo, hi, file_sha256(path))
 
 
 def select_days(start: str, end: str, limit: int | None = None, dates: list[str] | None = None,

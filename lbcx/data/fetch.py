@@ -41,8 +41,13 @@ def cache_dir() -> Path:
     return path
 
 
+def file_sha256(path: str | os.PathLike) -> str:
+    """sha256 of a file's bytes (hex): the pinned upstream files' check, and what a run read (tracking)."""
+    return pooch.file_hash(str(path), alg="sha256")
+
+
 def _check_hash(path: Path, name: str) -> None:
-    got = pooch.file_hash(str(path), alg="sha256")
+    got = file_sha256(path)
     if got != REGISTRY[name]:
         raise DataError(
             f"{path}: sha256 {got} does not match the pinned upstream hash {REGISTRY[name]} "
