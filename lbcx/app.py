@@ -76,14 +76,16 @@ def validate(cfg: DictConfig) -> None:
     ]
     trainer_defaults = schema.trainer_defaults(cfg.controller)
     trainer_name, trainer_keys = cfg.trainer.get("name", "none"), [str(k) for k in cfg.trainer if k != "name"]
-    if trainer_defaults is None and (trainer_name != "none" or trainer_keys):
-        # It would be ignored, yet be part of the config hash: the same run twice under two hashes.
-        problems.append(f"trainer={trainer_name}{' with ' + ', '.join(sorted(trainer_keys)) if trainer_keys else ''}: "
-                        f"controller={cfg.controller.name} takes no trainer (trainer=none)")
-    elif trainer_defaults is not None and trainer_keys and not set(trainer_keys) & set(trainer_defaults):
+    if trainer_defaults is None:
+        if trainer_name != "none" or trainer_keys:
+            # It would be ignored, yet be part of the config hash: the same run twice under two hashes.
+            with_keys = f" with {', '.join(sorted(trainer_keys))}" if trainer_keys else ""
+            problems.append(f"trainer={trainer_name}{with_keys}: controller={cfg.controller.name} takes no trainer "
+                            "(trainer=none)")
+    elif trainer_keys and not set(trainer_keys) & set(trainer_defaults):
         problems.append(f"trainer={trainer_name} does not fit controller={cfg.controller.name}: none of its keys "
                         f"{sorted(trainer_keys)} is one of {sorted(trainer_defaults)}")
-    elif trainer_defaults is not None:
+    else:
         problems.append(schema.unknown_keys(trainer_keys, list(trainer_defaults), "trainer"))
     if (msg := next((p for p in problems if p), None)) is not None:
         raise ConfigError(msg)
