@@ -89,17 +89,64 @@ def test_replay_of_opt_reproduces_its_cost(opt_run, short_tou, building, tmp_pat
     assert np.array_equal(again.u, r.u) and np.array_equal(again.daily_cost, r.daily_cost)  # to the bit
 
 
+HEADER = "date,step,m_1,m_2,m_3,m_4,m_5,T_supply\n"
+
+
 def test_replay_errors(tmp_path, short_tou):
     path = tmp_path / "s.csv"
-    path.write_text("date,step,m_1,m_2,m_3,m_4,m_5\n2020-08-03,0,1,1,1,1,1\n")
-    with pytest.raises(DataError, match=r"s.csv: column 'T_supply' missing"):
+    path.write_text("date,step,m_1,m_2,m_3,m_4,m_5,T\n2020-08-03,0,1,1,1,1,1,12\n")
+    with pytest.raises(DataError, match=r"s.csv: column 'T_supply' missing; found date, step, m_1, m_2, m_3, m_4, "
+                       r"m_5, T; expected date, step, m_1, m_2, m_3, m_4, m_5, T_supply$"):
         Replay(str(path))
-    path.write_text("date,step,m_1,m_2,m_3,m_4,m_5,T_supply\n2020-08-03,120,1,1,1,1,1,12\n")
-    with pytest.raises(DataError, match=r"s.csv: no action for date 2020-08-03 at 47 steps \(first step 121\)"):
+    path.write_text(HEADER + "2020-08-03,120,1,1,1,1,1,12\n")
+    with pytest.raises(DataError, match=r"s.csv: no action for date 2020-08-03 at 47 of 48 steps \(first step 121, "
+                       r"10:05\)"):
         Replay(str(path)).reset(short_tou)
-    path.write_text("date,step,m_1,m_2,m_3,m_4,m_5,T_supply\n2020-08-03,300,1,1,1,1,1,12\n")
-    with pytest.raises(DataError, match=r"column 'step' must hold integers 0..287"):
+    path.write_text(HEADER + "2020-08-03,120,1,1,1,1,1,12\n2020-08-03,300,1,1,1,1,1,12\n")
+    with pytest.raises(DataError, match=r"s.csv: column 'step' must hold integers 0..287 \(line 3 has 300\)"):
         Replay(str(path))
+    path.write_text(HEADER + "2020-08-03,120,1,1,1,1,1,12\n2020-08-03,121,1,1,x,1,1,12\n")
+    with pytest.raises(DataError, match=r"s.csv: column 'm_3' has 1 missing or non-numeric values \(first at line 3\)"):
+        Replay(str(path))
+
+
+def _schedule(path, scenario, building, days=None):
+    """A schedule of constant mid-box actions for ``scenario`` (or ``days`` of its steps) written to ``path``."""
+    days = scenario.days if days is None else days
+    u = np.broadcast_to((building.lb + building.ub) / 2, (len(days), scenario.n_steps, 6)).copy()
+    write_schedule(path, scenario.subset([scenario.days.index(d) for d in days]), u)
+    return pd.read_csv(path)
+
+
+def test_replay_validate_names_the_first_missing_step_before_any_work(tmp_path, short_tou, building):
+    path = tmp_path / "s.csv"
+    df = _schedule(path, short_tou, building)
+    Replay(str(path), building).validate(short_tou)  # complete: no error
+    df.drop(index=[48 + 10, 48 + 11]).to_csv(path, index=False)  # 10:50 and 10:55 of the second day
+    rep = Replay(str(path), building)
+    with pytest.raises(DataError, match=r"s.csv: no action for date 2020-08-04 at 2 of 48 steps \(first step 130, "
+                       r"10:50\)"):
+        rep.validate(short_tou)
+    with pytest.raises(DataError, match=r"no action for date 2020-08-04 at 2 of 48 steps"):
+        rep.reset(short_tou)  # the same check
+    _schedule(path, short_tou, building, days=short_tou.days[:1])  # only the first day
+    with pytest.raises(DataError, match=r"s.csv: no action for date 2020-08-04 at 48 of 48 steps \(first step 120"):
+        Replay(str(path), building).validate(short_tou)
+
+
+@pytest.mark.parametrize(
+    ("col", "value", "box"),
+    [("T_supply", 55.0, r"10..16 C \(in F\?\)"), ("m_1", 0.0, r"0.22..2.2 kg/s"), ("m_5", 3.5, r"0.32..3.2 kg/s")],
+)
+def test_replay_outside_the_action_box_is_refused(tmp_path, short_tou, building, col, value, box):
+    path = tmp_path / "s.csv"
+    df = _schedule(path, short_tou, building)
+    df.loc[[5, 60], col] = value  # 10:25 of the first day, then 11:00 of the second
+    df.to_csv(path, index=False)
+    Replay(str(path))  # without a building there is no box to check against
+    with pytest.raises(DataError, match=rf"s.csv: column '{col}' is {value:g} at line 7 \(date 2020-08-03, step 125\), "
+                       rf"outside the action box {box}; 2 of 576 values outside \(controller.allow_clip=true "):
+        Replay(str(path), building)
 
 
 def test_replay_says_how_much_the_plant_clips(opt_run, short_tou, building, tmp_path, caplog):
@@ -109,7 +156,7 @@ def test_replay_says_how_much_the_plant_clips(opt_run, short_tou, building, tmp_
     u[1, 5, 5] = -40.0  # one supply temperature below 10 C
     write_schedule(path, short_tou, u)
     with caplog.at_level("WARNING", logger="lbcx.controllers.replay"):
-        Replay(str(path), building)
+        Replay(str(path), building, allow_clip=True)
     assert f"{path}: 4 of {u.size} values outside the action box, clipped by the plant: m_1 (3), T_supply (1)" \
         in caplog.text
     caplog.clear()

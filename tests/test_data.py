@@ -32,7 +32,7 @@ def test_missing_file_without_network_names_the_file(tmp_path, monkeypatch):
 
     fetch_module = importlib.import_module("lbcx.data.fetch")
     monkeypatch.setattr(fetch_module, "BASE_URL", "http://127.0.0.1:9/")  # nothing listens there
-    with pytest.raises(DataError, match=r"models.p: not found in LBCX_DATA_DIR .* downloading"):
+    with pytest.raises(DataError, match=r"models.p: not in LBCX_DATA_DIR .* downloading .* set LBCX_DATA_DIR to"):
         fetch("models.p", tmp_path)
 
 
@@ -85,9 +85,15 @@ def test_user_csv_roundtrip(exo_csv):
         (lambda d: d.drop(index=d.index[100:103]), r"exo.csv: index gap of 0 days 00:20:00"),
         (lambda d: d.iloc[::2], r"exo.csv: index gap of 0 days 00:10:00"),
         (lambda d: d.set_axis(pd.date_range("2020-08-01", periods=len(d), freq="7min")), r"exo.csv: index step of"),
+        # Out of order or twice: the first place where a timestamp does not follow its predecessor.
+        (lambda d: d.iloc[[*range(100), 101, 100, *range(102, len(d))]],
+         r"exo.csv: index not increasing: 2020-08-01 08:20:00 \(line 103\) follows 2020-08-01 08:25:00 \(line 102\)"),
+        (lambda d: d.iloc[[*range(51), 50, *range(51, len(d))]],
+         r"exo.csv: timestamp 2020-08-01 04:10:00 repeated \(lines 52 and 53\)"),
+        (lambda d: d.set_axis([*d.index[:7], pd.NaT, *d.index[8:]]), r"exo.csv: first column is empty at line 9"),
         # Other units: every cost computed from them would be meaningless.
         (lambda d: d.assign(Q_solar_2=d["Q_solar_2"] * 1000), r"exo.csv: column 'Q_solar_2' is \S+ at 2020-08-01 "
-         r"\S+, outside -50..100: expected kW \(in W\?\)"),
+         r"\S+, outside -5..25: expected kW per zone \(in W\?"),
         (lambda d: d.assign(T_oa=d["T_oa"] * 1.8 + 32), r"exo.csv: column 'T_oa' is \S+ at .* expected C \(in F\?\)"),
     ],
 )
@@ -96,6 +102,44 @@ def test_bad_user_csv(exo_csv, mutate, message):
     mutate(df).to_csv(path)
     with pytest.raises(DataError, match=message):
         load_exogenous(path)
+
+
+@pytest.mark.parametrize("col", ["Q_solar_1", "Q_solar_2", "Q_solar_3", "Q_solar_4", "Q_solar_5"])
+def test_heat_gains_ten_times_too_large_are_refused(exo_csv, col):
+    df, path = exo_csv
+    df[col] *= 10
+    df.to_csv(path)
+    at = df.index[(df[col] > 25).to_numpy().argmax()]
+    with pytest.raises(DataError, match=rf"exo.csv: column '{col}' is \S+ at {at}, outside -5..25: expected kW per "):
+        load_exogenous(path)
+
+
+@pytest.mark.parametrize(
+    ("index", "first"),
+    [
+        (lambda i: i.tz_localize("UTC"), r"2020-08-01 00:00:00\+00:00 \(line 2\)"),
+        (lambda i: i.tz_localize("Etc/GMT+5"), r"2020-08-01 00:00:00-05:00 \(line 2\)"),
+        # Offsets that change within the file (daylight saving time), from row 10 on.
+        (lambda i: [str(t) for t in i[:10]] + [f"{t}-05:00" for t in i[10:]], r"2020-08-01 00:50:00-05:00 \(line 12\)"),
+    ],
+)
+def test_timestamps_with_utc_offset_are_refused(exo_csv, index, first):
+    df, path = exo_csv
+    df.set_axis(index(df.index)).to_csv(path)
+    with pytest.raises(DataError, match=rf"exo.csv: timestamp {first} has a UTC offset; timestamps must be local "
+                       r"standard time without one"):
+        load_exogenous(path)
+
+
+@pytest.mark.parametrize("tmy_file", ["723170TYA.CSV", "12839.tm2"])
+def test_generated_sites_pass_the_ranges_with_margin(tmy_file):
+    from lbcx.data import load_inputs
+    from lbcx.data.series import EXO_RANGES
+
+    exo = load_inputs(GainsModel(tmy_file=tmy_file)).exogenous
+    lo, hi, _ = EXO_RANGES["Q_solar"]
+    q = exo.filter(like="Q_solar")
+    assert q.to_numpy().min() >= 0 > lo and q.to_numpy().max() * 3 < hi  # peaks 6.0 (Greensboro), 6.5 kW (Miami)
 
 
 def test_too_few_days_names_file(exo_csv, inputs):

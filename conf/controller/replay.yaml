@@ -4,3 +4,6 @@ defaults:
 _target_: lbcx.controllers.replay.Replay
 name: replay
 path: ???
+# Values outside the action box (building.params.u_min..u_max) refuse the file, naming the first one;
+# true lets them through for the plant to clip, with a warning saying how many.
+allow_clip: false

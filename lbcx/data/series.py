@@ -21,12 +21,44 @@ STEP = pd.Timedelta(minutes=5)
 STEPS_PER_DAY = 288
 
 
+def _has_offset(value: object) -> bool:
+    """Whether one raw timestamp carries a UTC offset (``+00:00``, ``-05:00``, ``Z``)."""
+    try:
+        return pd.Timestamp(value).tzinfo is not None
+    except (ValueError, TypeError):
+        return False
+
+
+def _parse_index(path: Path, raw: pd.Index) -> pd.DatetimeIndex:
+    """The first column as a naive DatetimeIndex, or a clear error.
+
+    Timestamps with a UTC offset are refused: every file is matched to the
+    others and to the day selection by wall-clock time in local standard time,
+    and an offset (or one that changes with daylight saving time) would either
+    shift the data by hours or be silently dropped.
+    """
+    try:
+        index = pd.to_datetime(raw)
+        err = None
+    except (ValueError, TypeError) as parse_err:  # pandas raises on offsets that change within the file
+        index, err = None, parse_err
+    if index is None or index.tz is not None:
+        at = next((i for i, v in enumerate(raw) if _has_offset(v)), None)
+        if at is not None:
+            raise DataError(f"{path}: timestamp {raw[at]} (line {at + 2}) has a UTC offset; timestamps must be "
+                            "local standard time without one, like 2020-07-01 00:00:00")
+        raise DataError(f"{path}: first column must hold timestamps ({err})") from err
+    return pd.DatetimeIndex(index)
+
+
 def read_5min_csv(path: str | os.PathLike, columns: Sequence[str]) -> pd.DataFrame:
     """Read a CSV whose first column is a 5-minute DatetimeIndex and check it.
 
-    Checks, each with its own message: the file exists and parses, every
-    required column is there, no value is missing, the index is strictly
-    increasing with a 5-minute step and no gaps.
+    Checks, each with its own message: the file exists and parses, timestamps
+    carry no UTC offset, every required column is there, no value is missing,
+    the index is strictly increasing (no repeated or out-of-order timestamp)
+    with a 5-minute step and no gaps.  Line numbers in messages count the
+    header as line 1.
     """
     path = Path(path)
     if not path.is_file():
@@ -35,10 +67,10 @@ def read_5min_csv(path: str | os.PathLike, columns: Sequence[str]) -> pd.DataFra
         df = pd.read_csv(path, index_col=0)
     except Exception as err:
         raise DataError(f"{path}: cannot be read as CSV ({err})") from err
-    try:
-        df.index = pd.DatetimeIndex(pd.to_datetime(df.index))
-    except Exception as err:
-        raise DataError(f"{path}: first column must hold timestamps ({err})") from err
+    df.index = _parse_index(path, df.index)
+    empty = df.index.isna()
+    if empty.any():
+        raise DataError(f"{path}: first column is empty at line {int(empty.argmax()) + 2}; expected a timestamp")
     for col in columns:
         if col not in df.columns:
             raise DataError(f"{path}: column {col!r} missing (have {list(df.columns)})")
@@ -55,6 +87,14 @@ def read_5min_csv(path: str | os.PathLike, columns: Sequence[str]) -> pd.DataFra
     if len(df) < 2:
         raise DataError(f"{path}: fewer than two rows")
     diffs = df.index.to_series().diff().iloc[1:]
+    back = (diffs <= pd.Timedelta(0)).to_numpy()
+    if back.any():  # before the step check, which would call a row out of order a gap
+        i = int(np.argmax(back))
+        before, after = df.index[i], df.index[i + 1]
+        if before == after:
+            raise DataError(f"{path}: timestamp {before} repeated (lines {i + 2} and {i + 3})")
+        raise DataError(f"{path}: index not increasing: {after} (line {i + 3}) follows {before} (line {i + 2}); "
+                        "sort the rows by time")
     wrong = diffs != STEP
     if wrong.any():
         i = int(np.argmax(wrong.to_numpy()))
@@ -102,10 +142,15 @@ def load_comfort_band(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-#: Plausible ranges of the exogenous columns in the model's units: outdoor air in C, heat gain per
-#: zone in kW (the generated Greensboro and Miami peaks are 2-6 kW).  Outside them the file is
-#: almost surely in other units (F, W), and every cost computed from it would be meaningless.
-EXO_RANGES = {"T_oa": (-60.0, 60.0, "C (in F?)"), "Q_solar": (-50.0, 100.0, "kW (in W?)")}
+#: Plausible ranges ``(lo, hi, unit hint)`` of the exogenous columns in the model's units; outside them the file
+#: is almost surely in other units (F, W) or scaled wrongly, and every cost computed from it would be meaningless.
+#: T_oa: outdoor air in C, -60..60 covers every inhabited climate.
+#: Q_solar_i: total heat gain of zone i in kW (solar through the glazing plus people, lighting, plug loads).  The
+#: generated Greensboro and Miami inputs peak at 6.0 and 6.5 kW (zones of 67-150 m2, conf/building/small_office.yaml);
+#: 25 kW is about 170 W/m2 on the largest zone (150 m2), 370 W/m2 on the smallest, beyond any office, so gains 10x
+#: too large are refused.  The -5 kW floor leaves room for exports that net window heat loss against the gains
+#: (a few hundred W per zone at summer temperatures).
+EXO_RANGES = {"T_oa": (-60.0, 60.0, "C (in F?)"), "Q_solar": (-5.0, 25.0, "kW per zone (in W?)")}
 
 
 def load_exogenous(path: str | os.PathLike) -> pd.DataFrame:
