@@ -1,4 +1,10 @@
-"""Shared fixtures: the mirrored upstream data (LBCX_DATA_DIR) and short scenarios."""
+"""Shared fixtures: the mirrored upstream data (LBCX_DATA_DIR) and short scenarios.
+
+The published files are looked for as lbcx always does (``LBCX_DATA_DIR``, the ``data/`` cache,
+``LBCX_DATA_URL`` or the network), with the ``shared/`` folder beside the checkout as the default
+``LBCX_DATA_DIR``.  They are fetched once before any test: without them the session stops in one
+line that says what to set, instead of failing every test that loads them.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +18,15 @@ _default = ROOT.parent / "shared" / "data" / "nrel-lbc"
 if not os.environ.get("LBCX_DATA_DIR") and _default.is_dir():
     os.environ["LBCX_DATA_DIR"] = str(_default)
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+def pytest_configure(config):
+    from lbcx.data.fetch import DataError, fetch_all
+
+    try:
+        fetch_all()
+    except DataError as err:
+        pytest.exit(f"lbcx tests need the paper's published data files: {err}", returncode=3)
 
 
 @pytest.fixture(scope="session")

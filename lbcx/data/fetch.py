@@ -1,16 +1,18 @@
 """Fetch the paper's published files (pooch), check hashes, unpickle safely.
 
-Files come from the upstream repository at a pinned commit.  When the
-environment variable ``LBCX_DATA_DIR`` names a folder that already holds a
-file, that copy is used (hash still checked): this is how tests and CI run
-without network.  Otherwise pooch downloads into the project's ``data/``
-cache (or ``LBCX_CACHE_DIR``).
+Files come from the upstream repository at a pinned commit.  A file is
+looked for, in order, in the folder ``LBCX_DATA_DIR`` names (hash-checked and
+copied into the cache, so later commands need the variable no more), in the
+cache (the project's ``data/``, or ``LBCX_CACHE_DIR``), and else downloaded
+by pooch into the cache from ``LBCX_DATA_URL`` (a mirror of the upstream
+folder) or the upstream repository.
 """
 
 from __future__ import annotations
 
 import os
 import pickle
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +29,10 @@ REGISTRY: dict[str, str] = {
 }
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
+
+#: How to make the published files reachable, for the error when none of the ways works.
+HOW_TO_GET = ("set LBCX_DATA_DIR to a folder holding " + ", ".join(REGISTRY)
+              + " (the paper's published files), or LBCX_DATA_URL to a mirror of them, or connect to the network")
 
 
 class DataError(ValueError):
@@ -58,12 +64,13 @@ def _check_hash(path: Path, name: str) -> None:
 def fetch(name: str, data_dir: str | os.PathLike | None = None) -> Path:
     """Return a local, hash-checked path to upstream file ``name``.
 
-    ``data_dir`` (default ``$LBCX_DATA_DIR``) is looked in first; otherwise the
-    file is downloaded with pooch into :func:`cache_dir`.
+    ``data_dir`` (default ``$LBCX_DATA_DIR``) is looked in first, and a file found there is
+    copied into :func:`cache_dir`; then the cache; else the file is downloaded into it.
     """
     if name not in REGISTRY:
         raise DataError(f"{name}: not an upstream data file (known: {', '.join(REGISTRY)})")
     data_dir = data_dir if data_dir is not None else os.environ.get("LBCX_DATA_DIR")
+    cached = cache_dir() / name
     if data_dir:
         folder = Path(data_dir)
         if not folder.is_dir():
@@ -71,25 +78,37 @@ def fetch(name: str, data_dir: str | os.PathLike | None = None) -> Path:
         local = folder / name
         if local.is_file():
             _check_hash(local, name)
+            if not cached.is_file():
+                _copy_into_cache(local, cached)
             return local
-    cached = cache_dir() / name
     if cached.is_file():
         _check_hash(cached, name)
         return cached
+    url = os.environ.get("LBCX_DATA_URL", BASE_URL).rstrip("/") + "/" + name
     try:
-        path = pooch.retrieve(
-            BASE_URL + name, known_hash=f"sha256:{REGISTRY[name]}", fname=name,
-            path=cache_dir(), progressbar=False,
-        )
+        path = pooch.retrieve(url, known_hash=f"sha256:{REGISTRY[name]}", fname=name, path=cache_dir(),
+                              progressbar=False)
     except ValueError as err:  # pooch's hash mismatch
         raise DataError(f"{name}: downloaded file failed its sha256 check ({err})") from err
     except Exception as err:  # network errors come in many types
-        raise DataError(
-            f"{name}: not found in LBCX_DATA_DIR ({data_dir or 'unset'}) or {cache_dir()}, "
-            f"and downloading {BASE_URL + name} failed ({type(err).__name__}: {err}). "
-            "Set LBCX_DATA_DIR to a folder holding the file, or connect to the network."
-        ) from err
+        raise DataError(f"{name}: not in LBCX_DATA_DIR ({data_dir or 'unset'}) nor in {cache_dir()}, and "
+                        f"downloading {url} failed ({type(err).__name__}); {HOW_TO_GET}") from err
     return Path(path)
+
+
+def _copy_into_cache(src: Path, dst: Path) -> None:
+    """Copy a checked file into the cache through a temporary name: a parallel reader never sees half a file."""
+    tmp = dst.with_name(f".{dst.name}.{os.getpid()}.tmp")
+    try:
+        shutil.copyfile(src, tmp)
+        os.replace(tmp, dst)
+    except OSError:  # a read-only cache: the file is still used from data_dir
+        tmp.unlink(missing_ok=True)
+
+
+def fetch_all(data_dir: str | os.PathLike | None = None) -> list[Path]:
+    """Every published file, fetched and checked (the test suite's first step)."""
+    return [fetch(name, data_dir) for name in REGISTRY]
 
 
 _NUMPY_GLOBALS = {

@@ -1,0 +1,43 @@
+"""Finding the published files: LBCX_DATA_DIR, the data/ cache, a mirror, and the one-line stop without them."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from lbcx.data.fetch import DataError, fetch
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_files_found_through_data_dir_are_cached_for_later_commands(tmp_path, monkeypatch):
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("LBCX_CACHE_DIR", str(cache))
+    src = fetch("real_time_price.csv")  # from LBCX_DATA_DIR
+    assert (cache / "real_time_price.csv").read_bytes() == src.read_bytes()
+    monkeypatch.delenv("LBCX_DATA_DIR")
+    monkeypatch.setenv("LBCX_DATA_URL", "http://127.0.0.1:9/")  # a download would fail
+    assert fetch("real_time_price.csv") == cache / "real_time_price.csv"
+    (cache / "real_time_price.csv").write_text("DAP,RTP\n")  # a corrupted cache copy is refused
+    with pytest.raises(DataError, match=r"real_time_price.csv: sha256 .* does not match"):
+        fetch("real_time_price.csv")
+
+
+def test_the_suite_without_data_stops_in_one_line(tmp_path):
+    """No data reachable: pytest exits at once with one line naming what to set, no test run."""
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    env = {**os.environ, "LBCX_DATA_DIR": str(empty), "LBCX_CACHE_DIR": str(tmp_path / "cache"),
+           "LBCX_DATA_URL": "http://127.0.0.1:9/"}
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                           str(ROOT / "tests" / "test_building.py")],
+                          capture_output=True, text=True, env=env, cwd=ROOT, timeout=120)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 3, out
+    lines = [ln for ln in out.splitlines() if "LBCX_DATA_DIR" in ln]
+    assert len(lines) == 1 and "set LBCX_DATA_DIR to a folder holding models.p" in lines[0], out
+    assert "Traceback" not in out and " passed" not in out and " failed" not in out, out
