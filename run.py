@@ -6,23 +6,41 @@
 
 Results go to the MLflow store (default sqlite:///runs/mlflow.db):
     mlflow ui --backend-store-uri sqlite:///runs/mlflow.db
+
+A bad config or input file stops the run before any work with one line naming the key or the
+file (exit status 2); ``HYDRA_FULL_ERROR=1`` shows the traceback instead.
 """
+
+import logging
+import os
+import sys
 
 import hydra
 from omegaconf import DictConfig
 
 import lbcx.config  # noqa: F401  registers the config schema (lbcx_schema) with Hydra before composing
 
+log = logging.getLogger("lbcx")
+
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> None:
+    from lbcx.app import ConfigError
+    from lbcx.data import DataError
     from lbcx.tracking import run
 
-    table = run(cfg)
-    import pandas as pd
+    try:
+        table = run(cfg)
+    except (ConfigError, DataError) as err:
+        if os.environ.get("HYDRA_FULL_ERROR") == "1":
+            raise
+        log.error("%s", err)
+        sys.exit(2)
+    if len(table):  # a job outside the experiment's grid has no row
+        import pandas as pd
 
-    with pd.option_context("display.width", 160, "display.max_columns", 20):
-        print(table.drop(columns="run_id").round(4).to_string(index=False))
+        with pd.option_context("display.width", 160, "display.max_columns", 20):
+            print(table.drop(columns="run_id").round(4).to_string(index=False))
 
 
 if __name__ == "__main__":

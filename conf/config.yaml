@@ -21,6 +21,9 @@ progress: true
 baseline: true
 # Processes the test days are spread over (independent closed loops; OPT and MPC gain, RBC does not).
 workers: 1
+# torch and BLAS threads of this job; null: the cores it was given (a multirun job: the machine's
+# cores over hydra.launcher.n_jobs; a Ray task: its num_cpus; else the CPUs this process may use).
+threads: null
 # A run whose resolved config matches a FINISHED run in the store is skipped unless force=true;
 # a FAILED or killed learner's run is re-run from its last checkpoint.
 force: false

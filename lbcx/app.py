@@ -43,6 +43,8 @@ class ConfigError(ValueError):
 
 def validate(cfg: DictConfig) -> None:
     """Refuse bad configs before any work starts, naming the key."""
+    if (msg := schema.unknown_schema_keys(cfg)) is not None:
+        raise ConfigError(msg)
     missing = sorted(k for k in OmegaConf.missing_keys(cfg) if not k.startswith("hydra"))
     if missing:
         raise ConfigError(f"{missing[0]}: required value not set (`???` in the config); give it on the "
@@ -70,6 +72,7 @@ def validate(cfg: DictConfig) -> None:
     problems = [
         schema.check_target_keys(cfg.controller, "controller", bound=("building",)),
         schema.check_target_keys(cfg.program, "program"),
+        schema.unknown_keys([str(k) for k in cfg.building], ["params", "gains"], "building"),
         schema.unknown_keys(list(cfg.building.params), list(Building.__dataclass_fields__), "building.params"),
         schema.check_target_keys(OmegaConf.create({"_target_": "lbcx.data.GainsModel", **cfg.building.gains}),
                                  "building.gains"),
@@ -91,6 +94,10 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(msg)
     if cfg.workers < 1:
         raise ConfigError(f"workers={cfg.workers}: must be at least 1")
+    if cfg.threads is not None and cfg.threads < 1:
+        raise ConfigError(f"threads={cfg.threads}: must be at least 1 (or null: the cores this job was given)")
+    if cfg.seed < 0:
+        raise ConfigError(f"seed={cfg.seed}: must be a non-negative integer (numpy and torch seeds)")
     if cfg.data.name == "csv" and not cfg.data.exogenous_csv:
         raise ConfigError("data=csv: data.exogenous_csv is not set; give data.exogenous_csv=/path/to/file.csv")
     if cfg.data.exogenous_csv is not None and not Path(cfg.data.exogenous_csv).expanduser().is_file():
@@ -130,10 +137,15 @@ def _days(cfg: DictConfig, split: str, inputs: Inputs) -> list[pd.Timestamp]:
                            key=f"days.{split}")
     except ValueError as err:
         raise ConfigError(str(err)) from err
-    have = set(inputs.exogenous.index.normalize())
-    if not any(d in have for d in days):
-        raise ConfigError(f"days.{split}: the selection matches no day of {inputs.exogenous_path} "
-                          f"({inputs.exogenous.index[0].date()} to {inputs.exogenous.index[-1].date()})")
+    steps = inputs.exogenous.index.normalize().value_counts()
+    short = [d.strftime("%Y-%m-%d") for d in days if steps.get(d, 0) < STEPS_PER_DAY]
+    if short:
+        span = f"{inputs.exogenous_path} ({inputs.exogenous.index[0]} to {inputs.exogenous.index[-1]})"
+        if len(short) == len(days):
+            raise ConfigError(f"days.{split}: the selection matches no whole day of {span}")
+        named = ", ".join(short[:3]) + (", ..." if len(short) > 3 else "")
+        raise ConfigError(f"days.{split}: {len(short)} of {len(days)} selected days ({named}) are not whole "
+                          f"days of {span}")
     return days
 
 

@@ -29,6 +29,11 @@ MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   learning curve, and its test error beside OPT's, MPC-C's and MPC's at the same K
   and at K=48 (targets, K=12: training <= 1,200 s, within 1% of MPC K=48,
   >= 15% below MPC K=12).
+* ``parallel``: a DPC run alone (TOU K=3, ``--parallel-epochs`` epochs) beside a two-job grid of
+  the same runs (``run.py -m seed=...``, the default launcher), and that grid with each job forced to
+  as many threads as the machine has cores: wall time of each command, training seconds per epoch
+  of each run, and the grid's wall time over the run's alone (target: <= 1.25), interleaved
+  ``--repeats`` times.
 * ``rlc``: environment steps per second, then PPO on TOU K=3 with the test error
   after 15, 30 and 60 minutes of training (target: within 10% of OPT by 3,600 s):
   that of the final policy, and that of the best validated one, which is what
@@ -38,8 +43,13 @@ MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from functools import partial
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -54,7 +64,8 @@ from lbcx.paper import TRAIN_S, paper_test_s
 from lbcx.simulate import simulate
 from lbcx.training import score
 
-SECTIONS = ("opt", "sim", "mpc", "dpc", "mpccl", "rlc")
+SECTIONS = ("opt", "sim", "mpc", "dpc", "parallel", "mpccl", "rlc")
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _experiment(program: str, days: int):
@@ -181,6 +192,47 @@ def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 70,
              "paper_s_per_day": paper_test_s("dpc", None, program), "rel_error_vs_opt": round(float(rel), 4),
              "target_rel_error": 0.02,
              "s_to_within_2pct": round(float(hit["wall_s"].iloc[0]), 1) if len(hit) else float("nan")}]
+
+
+def _run_py(args: list[str], store: str) -> float:
+    """Wall seconds of one ``run.py`` command into ``store``."""
+    tic = time.perf_counter()
+    flags = [a for a in args if a.startswith("-")]  # Hydra's flags before the overrides
+    overrides = [a for a in args if not a.startswith("-")]
+    subprocess.run([sys.executable, "run.py", *flags, *overrides, f"mlflow.tracking_uri={store}"], cwd=ROOT, check=True,
+                   stdout=subprocess.DEVNULL, env={**os.environ, "MPLBACKEND": "Agg"})
+    return time.perf_counter() - tic
+
+
+def bench_parallel(epochs: int = 6, repeats: int = 1) -> list[dict[str, Any]]:
+    """One DPC run alone against two such runs as a grid (two parallel jobs), interleaved."""
+    import mlflow
+
+    dpc = ["controller=dpc", "program=tou", "lookahead=3", f"trainer.epochs={epochs}", "progress=false",
+           "force=true", "trainer.val_every=1000"]
+    variants = {"one run alone": ["seed=0"],
+                "two-job grid": ["-m", "seed=1,2"],
+                "two-job grid, threads = cores": ["-m", "seed=1,2", f"threads={os.cpu_count()}"]}
+    rows: list[dict[str, Any]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        store = f"sqlite:///{tmp}/mlflow.db"
+        _run_py(["controller=opt", "program=tou", "progress=false"], store)  # the baseline, outside the timings
+        mlflow.set_tracking_uri(store)
+        for rep in range(repeats):
+            for name, extra in variants.items():
+                since = int(time.time() * 1000)
+                wall = _run_py([*dpc, *extra, f"hydra.sweep.dir={tmp}/sweep{rep}-{len(rows)}",
+                                f"hydra.run.dir={tmp}/run{rep}-{len(rows)}"], store)
+                runs = mlflow.search_runs(experiment_names=["lbcx-tou"],
+                                          filter_string=f"tags.controller = 'dpc' and attributes.start_time >= {since}")
+                per_epoch = sorted(float(t) / epochs for t in runs["metrics.train/time_s"])
+                rows.append({"bench": "parallel DPC tou K=3", "variant": name, "repeat": rep, "wall_s": round(wall, 1),
+                             "train_s_per_epoch": ", ".join(f"{t:.2f}" for t in per_epoch)})
+    alone = {r["repeat"]: r["wall_s"] for r in rows if r["variant"] == "one run alone"}
+    for r in rows:
+        r["wall_over_alone"] = round(r["wall_s"] / alone[r["repeat"]], 2)
+        r["target_wall_over_alone"] = 1.25 if r["variant"] == "two-job grid" else float("nan")
+    return rows
 
 
 #: MPC-CL targets (TOU, K=12): training time, and the test cost against MPC's at K=48 and K=12.
@@ -329,9 +381,11 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--mpc", nargs="*", default=["mpc", "mpcc"], choices=list(RECEDING),
                         help="which receding-horizon controllers the mpc section times")
     parser.add_argument("--repeats", type=int, default=1,
-                        help="mpc section: runs per controller, program and K (the median and the range)")
+                        help="mpc section: runs per controller, program and K (the median and the range); "
+                             "parallel section: interleaved rounds")
     parser.add_argument("--mpccl-epochs", type=int, default=9)
     parser.add_argument("--dpc-epochs", type=int, default=70)
+    parser.add_argument("--parallel-epochs", type=int, default=6, help="parallel section: DPC epochs per run")
     parser.add_argument("--rlc-minutes", nargs="*", type=float, default=[15, 30, 60],
                         help="RLC wall-clock training milestones (minutes)")
     parser.add_argument("--rlc-override", nargs="*", default=[],
@@ -352,6 +406,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
         rows += bench_mpc(args.programs, args.days, args.lookaheads, tuple(args.mpc), args.repeats)
     if "dpc" in sections:
         rows += bench_dpc(epochs=args.dpc_epochs)
+    if "parallel" in sections:
+        rows += bench_parallel(args.parallel_epochs, args.repeats)
     if "mpccl" in sections:
         rows += bench_mpccl([k for k in args.lookaheads if k <= 12] or [3], epochs=args.mpccl_epochs)
     if "rlc" in sections:

@@ -18,7 +18,7 @@ from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from hydra.utils import get_object
-from omegaconf import MISSING, DictConfig
+from omegaconf import MISSING, DictConfig, OmegaConf
 
 #: Keys Hydra's ``instantiate`` reads itself.
 HYDRA_KEYS = {"_target_", "_partial_", "_convert_", "_recursive_", "_args_"}
@@ -79,6 +79,8 @@ class LbcxConfig:
     baseline: bool = True
     #: Processes the test days are spread over (independent closed loops); 1 = in process.
     workers: int = 1
+    #: torch and BLAS threads of this job; None: the cores it was given (lbcx.threads.cores_given).
+    threads: int | None = None
     #: Re-run even when the store has a FINISHED run with the same config (tag config_hash).
     force: bool = False
     #: An experiment's grid: the lookaheads each controller runs with; other (controller, lookahead)
@@ -101,8 +103,28 @@ def unknown_keys(keys: list[str], allowed: list[str], where: str) -> str | None:
         if k not in allowed:
             close = difflib.get_close_matches(k, allowed, n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            return f"{where}.{k}: unknown key{hint}; expected one of {sorted(allowed)}"
+            return f"{where}.{k}: unknown key{hint}; expected one of {sorted(allowed)}".lstrip(".")
     return None
+
+
+def unknown_schema_keys(node: DictConfig, where: str = "") -> str | None:
+    """The first key of ``node`` (or of a nested schema node) that its dataclass does not declare.
+
+    Hydra merges ``+key=value`` appends onto the schema without complaint (its own hint for a
+    misspelt group, ``controler=mpc`` -> ``+controler=mpc``, would run the default controller), so
+    every level with a dataclass schema is walked here.  ``Any`` fields (the groups) are checked
+    against their targets by :func:`check_target_keys`.
+    """
+    schema = OmegaConf.get_type(node)
+    if not (inspect.isclass(schema) and hasattr(schema, "__dataclass_fields__")):
+        return None
+    allowed = [f.name for f in fields(schema)]
+    keys = [str(k) for k in node if str(k) != "hydra"]
+    if (msg := unknown_keys(keys, allowed, where.rstrip("."))) is not None:
+        return msg
+    children = (node._get_node(k) for k in keys)
+    nested = (c for c in children if isinstance(c, DictConfig) and not c._is_missing() and not c._is_none())
+    return next((m for c in nested if (m := unknown_schema_keys(c, f"{where}{c._key()}.")) is not None), None)
 
 
 def check_target_keys(node: DictConfig, where: str, bound: tuple[str, ...] = ()) -> str | None:

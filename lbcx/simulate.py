@@ -13,13 +13,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
-from joblib import Parallel, delayed
+from joblib import Parallel, delayed, parallel_config
 from tqdm.auto import tqdm
 
 from lbcx.building import physics as phy
 from lbcx.building.physics import ACTION_NAMES, N_ACTIONS, Building
 from lbcx.controllers.base import Controller
 from lbcx.scenario import Scenario
+from lbcx.threads import per_worker
 
 COST_TERMS = ("energy_cost", "comfort_cost", "pc_cost", "cost")
 
@@ -125,9 +126,11 @@ def _simulate_parallel(controller: Controller, scenario: Scenario, building: Bui
     u_inits = np.broadcast_to(building.u_min_power if u_init is None else u_init, (B, N_ACTIONS))
     jobs = (delayed(_simulate_day)(copy.copy(controller), scenario.subset([d]), building, lookahead,
                                    u_inits[d:d + 1]) for d in range(B))
-    results = Parallel(n_jobs=workers, return_as="generator")(jobs)
-    parts = list(tqdm(results, total=B, desc=f"{getattr(controller, 'name', 'controller')} days "
-                      f"({workers} workers)", disable=not progress, leave=False))
+    # Each worker's BLAS/OpenMP pools get its share of this job's cores.
+    with parallel_config(backend="loky", inner_max_num_threads=per_worker(workers)):
+        results = Parallel(n_jobs=workers, return_as="generator")(jobs)
+        parts = list(tqdm(results, total=B, desc=f"{getattr(controller, 'name', 'controller')} days "
+                          f"({workers} workers)", disable=not progress, leave=False))
     if hasattr(controller, "stats"):
         controller.stats = [s for _, stats in parts for s in stats]
     rollouts = [r for r, _ in parts]

@@ -17,17 +17,22 @@ import sqlite3
 import subprocess
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import mlflow
 import numpy as np
 import pandas as pd
+from filelock import FileLock, Timeout
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
+from sqlalchemy import event
+from sqlalchemy.engine import Engine
 
-from lbcx.app import CONF_DIR, Experiment, build, evaluate
+from lbcx.app import CONF_DIR, ConfigError, Experiment, build, evaluate
 from lbcx.data.fetch import file_sha256
+from lbcx.threads import use_threads
 
 log = logging.getLogger(__name__)
 
@@ -104,7 +109,7 @@ def baseline_key(cfg: DictConfig, exp: Experiment) -> str:
 
 
 #: Keys that change how a run is carried out or where it is logged, not what it computes.
-UNHASHED = ("progress", "force", "workers", "mlflow", "hydra")
+UNHASHED = ("progress", "force", "workers", "threads", "mlflow", "hydra")
 
 
 def config_hash(full: dict[str, Any], inputs: dict[str, str] | None = None) -> str:
@@ -136,18 +141,45 @@ def _sqlite_file(uri: str) -> Path | None:
     return path
 
 
-def init_store(uri: str) -> None:
-    """Create the store (and run MLflow's schema migrations) once, before parallel jobs use it.
+#: How long a writer waits for another one's lock on an embedded store before it fails.
+SQLITE_BUSY_TIMEOUT_S = 300
 
-    Parallel jobs that each open a brand-new sqlite store race on the migrations
-    (``duplicate column name: step``).  WAL journaling lets readers and one
-    writer proceed together; it is a property of the file, so it is set once here.
+
+@event.listens_for(Engine, "connect")
+def _sqlite_busy_timeout(dbapi_con: Any, _record: Any) -> None:
+    """Every sqlite connection waits for another process's write lock instead of failing after 5 s.
+
+    With WAL journaling and pysqlite's transactions (which begin at the first write, not the first
+    read) a writer never holds a stale read snapshot, so concurrent runs queue on this timeout.
     """
-    if (path := _sqlite_file(uri)) is not None:
-        with contextlib.closing(sqlite3.connect(path)) as con:
-            con.execute("PRAGMA journal_mode=WAL")
+    if isinstance(dbapi_con, sqlite3.Connection):
+        dbapi_con.execute(f"PRAGMA busy_timeout = {SQLITE_BUSY_TIMEOUT_S * 1000}")
+
+
+def store_lock(uri: str, name: str) -> FileLock:
+    """A lock shared by the processes of this machine that use store ``uri``: beside an embedded store's
+    file, else in the temporary folder, keyed on the store's address."""
+    db = _sqlite_file(uri)
+    folder = db.parent / ".locks" if db is not None else Path(tempfile.gettempdir()) / "lbcx-locks"
+    folder.mkdir(parents=True, exist_ok=True)
+    tag = db.name if db is not None else hashlib.sha256(uri.encode()).hexdigest()[:16]
+    return FileLock(folder / f"{tag}.{name}.lock")
+
+
+def init_store(uri: str) -> None:
+    """Create the store and run MLflow's schema migrations, one process at a time.
+
+    Processes that open a brand-new store together race on the migrations (``duplicate column
+    name``, alembic's ``expected to match one row``), so creation holds the store's lock; a process
+    that gets it after another sees the tables made and only checks them.  WAL journaling lets
+    readers and one writer proceed together; it is a property of the file, set once here.
+    """
     mlflow.set_tracking_uri(uri)
-    mlflow.MlflowClient().search_experiments(max_results=1)
+    with store_lock(uri, "init"):
+        if (path := _sqlite_file(uri)) is not None:
+            with contextlib.closing(sqlite3.connect(path, timeout=SQLITE_BUSY_TIMEOUT_S)) as con:
+                con.execute("PRAGMA journal_mode=WAL")
+        mlflow.MlflowClient().search_experiments(max_results=1)
 
 
 class StoreInit(Callback):
@@ -158,14 +190,14 @@ class StoreInit(Callback):
 
 
 def setup(cfg: DictConfig) -> None:
-    """Point MLflow at the store; artifacts of an embedded sqlite store live beside it (``runs/artifacts``)."""
+    """Open the store (created once, whoever comes first); artifacts of an embedded sqlite store live
+    beside it (``runs/artifacts``)."""
     uri, name = cfg.mlflow.tracking_uri, cfg.mlflow.experiment
+    init_store(uri)
     db = _sqlite_file(uri)
-    root = None if db is None else db.parent
-    mlflow.set_tracking_uri(uri)
-    if root is not None and mlflow.get_experiment_by_name(name) is None:
+    if db is not None and mlflow.get_experiment_by_name(name) is None:
         with contextlib.suppress(mlflow.exceptions.MlflowException):  # created meanwhile by a parallel job
-            mlflow.create_experiment(name, artifact_location=(root / "artifacts" / name).as_uri())
+            mlflow.create_experiment(name, artifact_location=(db.parent / "artifacts" / name).as_uri())
     mlflow.set_experiment(name)
 
 
@@ -342,17 +374,67 @@ def run(cfg: DictConfig) -> pd.DataFrame:
         return pd.DataFrame(columns=["run_id", "controller", "program", "lookahead"])
     cfg = with_controller_overrides(cfg)
     exp = build(cfg)
+    use_threads(cfg.threads)
     setup(cfg)
+    preflight(exp)
     key = baseline_key(cfg, exp)
-    rows = []
-    baseline = find_baseline(key)
-    if baseline is None and cfg.baseline and cfg.controller.name != "opt":
-        exp.controller(cfg.controller)  # a bad controller setting fails now, not after OPT's days
-        opt_cfg = OmegaConf.load(CONF_DIR / "controller" / "opt.yaml")
-        opt_cfg.pop("defaults", None)
-        opt_cfg.progress = cfg.progress
-        log.info("no OPT baseline for this program/data/days in the store: computing it first")
-        rows.append(run_controller(exp, opt_cfg, key, None))
-        baseline = rows[-1]["cost_mean"]
+    # One OPT per baseline key, whoever needs it first: concurrent runs of the same setting wait for it.
+    with held(store_lock(cfg.mlflow.tracking_uri, f"baseline-{key}"), "the OPT baseline another run computes"):
+        baseline = find_baseline(key)
+        if baseline is None and cfg.controller.name == "opt":  # this run is the baseline the others wait for
+            return pd.DataFrame([run_controller(exp, cfg.controller, key, None)])
+        rows = []
+        if baseline is None and cfg.baseline:
+            opt_cfg = OmegaConf.load(CONF_DIR / "controller" / "opt.yaml")
+            opt_cfg.pop("defaults", None)
+            opt_cfg.progress = cfg.progress
+            log.info("no OPT baseline for this program/data/days in the store: computing it first")
+            rows.append(run_controller(exp, opt_cfg, key, None))
+            baseline = rows[-1]["cost_mean"]
     rows.append(run_controller(exp, cfg.controller, key, baseline))
     return pd.DataFrame(rows)
+
+
+#: Run ids a controller config may name, and the checkpoint artifact each must have.
+RUN_ID_KEYS = {("controller", "checkpoint"): "checkpoints/best", ("trainer", "resume_from"): "checkpoints/last"}
+
+
+def preflight(exp: Experiment) -> None:
+    """Everything that can be checked before any work: the controller builds from its settings and
+    accepts the test days (a replay schedule covers them), and the runs it names exist in the store
+    with the checkpoint it needs."""
+    cfg = exp.cfg
+    try:
+        controller = exp.controller(cfg.controller)
+        if hasattr(controller, "validate"):
+            controller.validate(exp.scenario("test"))
+    except ValueError as err:  # the controllers' own checks of their settings (DataError included)
+        raise ConfigError(str(err)) from err
+    client = mlflow.MlflowClient()
+    for (group, key), artifact in RUN_ID_KEYS.items():
+        node = cfg.controller if group == "controller" else cfg.controller.get("trainer")
+        run_id = node.get(key) if isinstance(node, DictConfig) else None
+        if not run_id:
+            continue
+        try:
+            client.get_run(str(run_id))
+        except mlflow.exceptions.MlflowException as err:
+            raise ConfigError(f"{group}.{key}={run_id}: no such run in {cfg.mlflow.tracking_uri}") from err
+        folder, name = artifact.split("/")
+        if not any(Path(a.path).name.startswith(name) for a in client.list_artifacts(str(run_id), folder)):
+            raise ConfigError(f"{group}.{key}={run_id}: the run has no {artifact} checkpoint (it trained no "
+                              "learner, or died before its first checkpoint)")
+
+
+@contextlib.contextmanager
+def held(lock: FileLock, what: str) -> Iterator[None]:
+    """Hold ``lock``, saying so when another process has it."""
+    try:
+        lock.acquire(timeout=0)
+    except Timeout:
+        log.info("waiting for %s", what)
+        lock.acquire()
+    try:
+        yield
+    finally:
+        lock.release()

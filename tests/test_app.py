@@ -50,7 +50,17 @@ def test_data_group_picks_the_weather_file():
         (["building.params.u_min.5=17.0"], ConfigError,
          r"building.params.u_min\[5\]=17.0 > building.params.u_max\[5\]"),
         (["days.test.start=2021-08-01", "days.test.end=2021-08-03"], ConfigError,
-         "days.test: the selection matches no day"),
+         "days.test: the selection matches no whole day"),
+        (["days.test.start=2020-08-30", "days.test.end=2020-09-02"], ConfigError,
+         r"days.test: 2 of 4 selected days \(2020-09-01, 2020-09-02\) are not whole days of .*2020-08-31 23:55"),
+        (["+controler=mpc"], ConfigError, r"^controler: unknown key \(did you mean 'controller'\?\)"),
+        (["+days.tset.limit=2"], ConfigError, r"days.tset: unknown key \(did you mean 'test'\?\)"),
+        (["+days.test.limt=3"], ConfigError, r"days.test.limt: unknown key \(did you mean 'limit'\?\)"),
+        (["+data.tmy=x"], ConfigError, r"data.tmy: unknown key"),
+        (["+mlflow.uri=x"], ConfigError, r"mlflow.uri: unknown key"),
+        (["+building.parms.u_min=[0]"], ConfigError, r"building.parms: unknown key \(did you mean 'params'\?\)"),
+        (["seed=-1"], ConfigError, "seed=-1: must be a non-negative integer"),
+        (["threads=0"], ConfigError, "threads=0: must be at least 1"),
         (["days.test.start=2020-08-05", "days.test.end=2020-08-01"], ConfigError, "days.test: the selection"),
         (["data.exogenous_csv=/no/such.csv"], ConfigError, "data.exogenous_csv=/no/such.csv: file not found"),
         (["data.dir=/no/such/dir"], ConfigError, "data.dir=/no/such/dir: not a directory"),
@@ -138,12 +148,15 @@ def test_finished_config_is_skipped_unless_forced(store):
     assert tags.nunique() == 2 and tags.str.len().eq(16).all()
 
 
-def test_failed_run_is_marked_failed(store, tmp_path):
-    bad = tmp_path / "bad.csv"
-    bad.write_text("date,step,m_1,m_2,m_3,m_4,m_5,T_supply\n2020-08-01,0,1,1,1,1,1,12\n")
-    with pytest.raises(Exception, match="no action for date"):
-        run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}", "controller=replay", f"controller.path={bad}",
-                   "baseline=false"))
+def test_failed_run_is_marked_failed(store, monkeypatch):
+    import lbcx.tracking
+
+    def crash(*args, **kwargs):
+        raise RuntimeError("the closed loop crashed")
+
+    monkeypatch.setattr(lbcx.tracking, "evaluate", crash)  # a failure once the run has started
+    with pytest.raises(RuntimeError, match="the closed loop crashed"):
+        run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}", "controller=constant", "baseline=false"))
     runs = _runs(store)
     assert list(runs["status"]) == ["FAILED"]
 
@@ -199,6 +212,51 @@ def test_a_bad_controller_setting_fails_before_the_baseline(store):
     with pytest.raises(Exception, match=r"controller.path=/no/such\.csv: file not found"):
         run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}", "controller=replay", "controller.path=/no/such.csv"))
     assert len(_runs(store)) == 0  # no OPT computed (and no FAILED run) for a typo
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    (["controller=dpc", "controller.checkpoint=0123abcd"], r"controller.checkpoint=0123abcd: no such run in sqlite"),
+    (["controller=dpc", "trainer.resume_from=0123abcd"], r"trainer.resume_from=0123abcd: no such run in sqlite"),
+    (["controller=mpccl", "controller.checkpoint=RBC"], r"controller.checkpoint=.*: the run has no checkpoints/best"),
+])
+def test_a_bad_run_id_fails_before_any_work(store, overrides, message):
+    if "controller.checkpoint=RBC" in overrides:  # a run that exists but trained nothing
+        rbc = run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}", "baseline=false")).iloc[0]["run_id"]
+        overrides = [o.replace("RBC", rbc) for o in overrides]
+    before = len(_runs(store))
+    with pytest.raises(ConfigError, match=message):
+        run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}", *overrides))
+    assert len(_runs(store)) == before  # no OPT baseline, no FAILED run
+
+
+def test_a_replay_missing_test_steps_fails_before_the_baseline(store, tmp_path):
+    schedule = tmp_path / "schedule.csv"
+    rows = ["date,step,m_1,m_2,m_3,m_4,m_5,T_supply"] + [f"2020-08-01,{t},1,1,1,1,1,12" for t in range(120, 140)]
+    schedule.write_text("\n".join(rows) + "\n")  # 20 of the window's 24 steps
+    with pytest.raises(ConfigError, match=r"schedule.csv: no action for date 2020-08-01 at 4 of 24 steps"):
+        run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}", "controller=replay", f"controller.path={schedule}"))
+    assert len(_runs(store)) == 0
+
+
+def test_run_sizes_torch_threads_to_the_setting(store):
+    import torch
+
+    run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}", "controller=constant", "baseline=false", "threads=1"))
+    assert torch.get_num_threads() == 1
+    cfg = cfg_of(*SHORT, f"mlflow.tracking_uri={store}", "controller=constant", "baseline=false", "threads=2")
+    run(cfg)
+    assert torch.get_num_threads() == 2
+    assert len(_runs(store)) == 1  # threads change how a run computes, not what: the second is skipped
+
+
+def test_user_errors_print_one_line_without_a_traceback(store, tmp_path):
+    cmd = [sys.executable, str(ROOT / "run.py"), *SHORT, f"mlflow.tracking_uri={store}", "+controler=mpc",
+           f"hydra.run.dir={tmp_path}/h"]
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    text = (out.stdout + out.stderr).strip()
+    assert out.returncode == 2, text
+    assert "Traceback" not in text and len(text.splitlines()) == 1, text
+    assert "controler: unknown key (did you mean 'controller'?)" in text
 
 
 @pytest.mark.slow
