@@ -3,7 +3,9 @@
     python -m lbcx.reports [tables] [figures] [--store sqlite:///runs/mlflow.db] [--out runs/reports]
 
 Reads only finished runs (``mlflow.search_runs`` plus their artifacts), keeps
-the newest run per (program, controller, lookahead), and writes to ``--out``:
+the newest run per (program, controller, lookahead), one per (program,
+controller) for the controllers that do not use the lookahead (``K_FREE``: their
+tables show none), and writes to ``--out``:
 
 * ``table2_time.{md,csv}``: training and per-day test time per controller and
   lookahead, per program, beside the paper's Table 2;
@@ -39,6 +41,10 @@ log = logging.getLogger(__name__)
 
 PROGRAMS = ("tou", "rtp", "pc")
 LEARNERS = ("dpc", "rlc", "mpccl")
+#: Controllers whose results do not depend on the lookahead K: a run of one fills its cell at any K.
+K_FREE = ("opt", "rbc", "replay", "constant")
+
+
 def paper_grid() -> dict[str, list[int]]:
     """The paper's grid, controller -> lookaheads, as ``conf/experiment/paper.yaml`` defines it."""
     from omegaconf import OmegaConf
@@ -46,7 +52,6 @@ def paper_grid() -> dict[str, list[int]]:
     from lbcx.app import CONF_DIR
 
     return {str(k): [int(x) for x in v] for k, v in OmegaConf.load(CONF_DIR / "experiment" / "paper.yaml").grid.items()}
-K_FREE = ("opt", "rbc", "replay", "constant")
 
 
 def load_runs(store: str) -> pd.DataFrame:
@@ -55,6 +60,10 @@ def load_runs(store: str) -> pd.DataFrame:
     (controller, lookahead) cells, ties to the newest.  A one-day run on another site beside the paper
     grid (with the OPT run it brings along, which is newer than the grid's) is left out, and said to
     be (``runs.attrs["left_out"]``), rather than mixed into its tables.
+
+    Column ``lookahead`` is <NA> for the ``K_FREE`` controllers: each is one cell per setting, its
+    newest run, whatever K it was launched with (tag ``lookahead``: OPT computed as the baseline of
+    ``python run.py`` carries the default K=12, parallel jobs of a grid may each have computed one).
     """
     if store.startswith("sqlite:///") and not Path(store.removeprefix("sqlite:///")).is_file():
         raise FileNotFoundError(f"--store {store}: no such file (a new, empty store would report nothing)")
@@ -67,7 +76,7 @@ def load_runs(store: str) -> pd.DataFrame:
     if runs.empty:
         return runs
     runs = runs.rename(columns={"tags.controller": "controller", "tags.program": "program"})
-    runs["lookahead"] = runs["tags.lookahead"].astype(int)
+    runs["lookahead"] = runs["tags.lookahead"].astype(int).astype("Int64").mask(runs["controller"].isin(K_FREE))
     key = runs["tags.baseline_key"] if "tags.baseline_key" in runs else pd.Series("", index=runs.index)
     keep, left_out = pd.Series(True, index=runs.index), []
     for prog, grp in runs.groupby("program", sort=True):  # newest first within each program
@@ -90,11 +99,12 @@ def _metric(runs: pd.DataFrame, name: str) -> pd.Series:
 
 
 def table_time(runs: pd.DataFrame) -> pd.DataFrame:
-    """Table 2: train and test time per controller and lookahead, ours beside the paper's."""
+    """Table 2: train and test time per controller and lookahead, ours beside the paper's (one row per
+    K-free controller, with no lookahead)."""
     rows = []
-    for (ctrl, k), grp in runs.groupby(["controller", "lookahead"]):
+    for (ctrl, k), grp in runs.groupby(["controller", "lookahead"], dropna=False):
         key = (ctrl, None if ctrl in K_FREE or ctrl in ("dpc", "rlc") else int(k))
-        row: dict[str, object] = {"controller": ctrl, "lookahead": int(k)}
+        row: dict[str, object] = {"controller": ctrl, "lookahead": k}
         for prog in PROGRAMS:
             r = grp[grp["program"] == prog]
             train = _metric(r, "train/time_s")
@@ -104,7 +114,10 @@ def table_time(runs: pd.DataFrame) -> pd.DataFrame:
             row[f"{prog}_paper_train_s"] = TRAIN_S.get(key, {}).get(prog, np.nan)
             row[f"{prog}_paper_test_s"] = TEST_S.get(key, {}).get(prog, np.nan)
         rows.append(row)
-    return pd.DataFrame(rows)
+    out = pd.DataFrame(rows)
+    if len(out):
+        out["lookahead"] = out["lookahead"].astype("Int64")
+    return out
 
 
 def table_rel_error(runs: pd.DataFrame) -> pd.DataFrame:
@@ -125,14 +138,23 @@ def table_best(rel: pd.DataFrame) -> pd.DataFrame:
 
 
 def missing_runs(runs: pd.DataFrame, grid: dict[str, list[int]] | None = None) -> list[str]:
+    """The grid's cells (default the paper's) that ``runs`` has no run for, as ``program/controller/K=k``.
+    A K-free controller's cells are filled by any run of it in the program, whatever its K."""
     grid = paper_grid() if grid is None else grid
-    have = set(zip(runs.get("program", []), runs.get("controller", []), runs.get("lookahead", []), strict=True))
-    return [f"{p}/{c}/K={k}" for p in PROGRAMS for c, ks in grid.items() for k in ks if (p, c, k) not in have]
+    have = {(p, c, None if c in K_FREE else int(k)) for p, c, k in
+            zip(runs.get("program", []), runs.get("controller", []), runs.get("lookahead", []), strict=True)}
+    return [f"{p}/{c}/K={k}" for p in PROGRAMS for c, ks in grid.items() for k in ks
+            if (p, c, None if c in K_FREE else k) not in have]
 
 
 def _write(df: pd.DataFrame, out: Path, stem: str) -> list[str]:
+    """``stem.csv`` and ``stem.md``; no lookahead (K-free controllers) is an empty field in the CSV, "-" in the
+    Markdown."""
     df.to_csv(out / f"{stem}.csv", index=False)
-    (out / f"{stem}.md").write_text(df.to_markdown(index=False, floatfmt=".4g") + "\n")
+    md = df.copy()
+    if "lookahead" in md:
+        md["lookahead"] = [("-" if pd.isna(k) else str(int(k))) for k in md["lookahead"]]
+    (out / f"{stem}.md").write_text(md.to_markdown(index=False, floatfmt=".4g") + "\n")
     return [f"{stem}.md", f"{stem}.csv"]
 
 
@@ -143,6 +165,96 @@ def tables(runs: pd.DataFrame, out: Path) -> dict[str, pd.DataFrame]:
     for stem, df in result.items():
         _write(df, out, stem)
     return result
+
+
+#: Figure 7's controllers in a fixed order, so that each has the same colour, marker and line style in every panel.
+ORDER = (*K_FREE, "mpc", "mpcc", "mpccl", "dpc", "rlc")
+#: Markers and line styles of the K-dependent controllers: hollow markers of other shapes and shrinking sizes
+#: (nested where points coincide) and other dashes keep lines that coincide (MPC and MPC-C often do) in sight.
+MARKERS = ("o", "s", "^", "D", "v", "P")
+MARKER_SIZES = (11, 7, 9, 5, 8, 6)
+LINESTYLES = ("-", "--", "-.", ":", (0, (5, 1)), (0, (3, 1, 1, 1, 1, 1)))
+#: Line styles of the K-free controllers' levels (no marker).
+LEVELS = (":", "--", "-.", (0, (1, 3)))
+
+
+def _legend_below(ax, handles: list | None = None, labels: list[str] | None = None, ncol: int = 4) -> None:
+    """The axes' legend under its x label, so that it covers no data."""
+    if handles is None:
+        handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=ncol, frameon=False)
+
+
+def fig_rel_error(rel: pd.DataFrame):
+    """Figure 7: relative error vs OPT against the lookahead, a panel per program.  K-dependent controllers
+    are lines, each with its own colour, marker and line style; K-free ones (OPT at 0, RBC, ...) horizontal
+    levels; every one named in the panel's legend."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(PROGRAMS), figsize=(14, 4.8))
+    for ax, prog in zip(axes, PROGRAMS, strict=True):
+        d = rel[rel["program"] == prog].dropna(subset=["rel_error_vs_opt"])
+        names = sorted(d["controller"].unique(), key=lambda c: (ORDER.index(c) if c in ORDER else len(ORDER), c))
+        n_free = n_k = 0
+        for c in names:
+            color = f"C{(ORDER.index(c) if c in ORDER else len(ORDER) + names.index(c)) % 10}"
+            rows = d[d["controller"] == c]
+            if c in K_FREE:
+                ax.axhline(float(rows["rel_error_vs_opt"].iloc[0]), color=color, ls=LEVELS[n_free % len(LEVELS)],
+                           lw=1.5, label=c)
+                n_free += 1
+            else:
+                rows = rows.sort_values("lookahead")
+                ax.plot(rows["lookahead"].astype(int).to_numpy(), rows["rel_error_vs_opt"].to_numpy(), color=color,
+                        marker=MARKERS[n_k % len(MARKERS)], ls=LINESTYLES[n_k % len(LINESTYLES)], mfc="none",
+                        ms=MARKER_SIZES[n_k % len(MARKER_SIZES)], mew=1.5, label=c)
+                n_k += 1
+        ks = sorted(int(k) for k in d["lookahead"].dropna().unique())
+        ax.set_xticks(ks)  # the lookaheads run (none: only K-free levels, whose x means nothing)
+        if not names:
+            ax.text(0.5, 0.5, "no runs", transform=ax.transAxes, ha="center", va="center", color="grey")
+        ax.set(title=prog.upper(), xlabel="lookahead K (5-min steps)", ylabel="relative error vs OPT")
+        _legend_below(ax)
+    return fig
+
+
+def fig_hottest_day(traj: pd.DataFrame, date: str, title: str):
+    """Figures 9-11: zone temperatures with the comfort band, controls (air flows, supply air temperature on
+    its own axis) and power (with the PC limit where there is one) over one day; each panel's legend, every
+    line in it, under the panel."""
+    import matplotlib.pyplot as plt
+    import seaborn as sns
+
+    day = traj[traj["date"] == date]
+    hour = day["step"].to_numpy() / 12.0
+    with sns.axes_style("whitegrid"):
+        fig, axes = plt.subplots(1, 3, figsize=(16, 5))
+    for z in range(1, 6):
+        axes[0].plot(hour, day[f"T_{z}"], label=f"T_{z}")
+    axes[0].fill_between(hour, day["band_lo"], day["band_hi"], color="green", alpha=0.1, label="comfort band")
+    axes[0].set(ylabel="zone temperature (C)", title="temperatures")
+    for z in range(1, 6):
+        axes[1].plot(hour, day[f"m_{z}"], label=f"m_{z}")
+    supply = axes[1].twinx()
+    supply.plot(hour, day["T_supply"], color="black", ls="--", label="T_supply")
+    supply.set_ylabel("supply air (C)")
+    supply.grid(False)
+    axes[1].set(ylabel="air flow (kg/s)", title="controls")
+    for col in ("p_chiller", "p_fan", "p_total"):
+        axes[2].plot(hour, day[col], label=col)
+    if "limit" in day:
+        axes[2].plot(hour, day["limit"], color="red", ls=":", label="limit")
+    axes[2].set(ylabel="power (kW)", title="power")
+    for ax in axes:
+        ax.set_xlabel("hour of day")
+    _legend_below(axes[0], ncol=3)
+    handles, labels = (a + b for a, b in zip(axes[1].get_legend_handles_labels(),
+                                             supply.get_legend_handles_labels(), strict=True))
+    _legend_below(axes[1], handles, labels, ncol=3)
+    _legend_below(axes[2], ncol=4)
+    fig.suptitle(title)
+    return fig
 
 
 def figures(runs: pd.DataFrame, out: Path) -> list[str]:
@@ -163,17 +275,7 @@ def figures(runs: pd.DataFrame, out: Path) -> list[str]:
         plt.close(fig)
         written.append(name)
 
-    # Figure 7: relative error vs lookahead, a panel per program.
-    fig, axes = plt.subplots(1, len(PROGRAMS), figsize=(14, 4), sharey=False)
-    for ax, prog in zip(axes, PROGRAMS, strict=True):
-        d = rel[(rel["program"] == prog) & ~rel["controller"].isin(K_FREE)]
-        if len(d):
-            sns.lineplot(data=d, x="lookahead", y="rel_error_vs_opt", hue="controller", marker="o", ax=ax)
-        rbc = rel[(rel["program"] == prog) & (rel["controller"] == "rbc")]
-        if len(rbc):
-            ax.axhline(float(rbc["rel_error_vs_opt"].iloc[0]), ls="--", color="grey", label="rbc")
-        ax.set(title=prog.upper(), xlabel="lookahead K (5-min steps)", ylabel="relative error vs OPT")
-    save(fig, "fig7_rel_error_vs_lookahead.png")
+    save(fig_rel_error(rel), "fig7_rel_error_vs_lookahead.png")
 
     # Figure 8: best of each kind.
     best = table_best(rel)
@@ -213,8 +315,6 @@ def figures(runs: pd.DataFrame, out: Path) -> list[str]:
         save(fig, "fig5_6_learning_curves.png")
 
     # Figures 9-11: hottest test day, OPT beside the best controller.
-    from lbcx.tracking import plot_day
-
     for prog in PROGRAMS:
         b = best[best["program"] == prog]
         pair = [("opt", rel[(rel["program"] == prog) & (rel["controller"] == "opt")])]
@@ -233,10 +333,8 @@ def figures(runs: pd.DataFrame, out: Path) -> list[str]:
                 continue
             hottest = daily.loc[daily["mean_T_oa"].idxmax(), "date"]
             cost = float(daily.set_index("date").loc[hottest, "cost"])
-            name = f"fig9_11_hottest_{prog}_{who}.png"
-            plot_day(traj, hottest, out / name, f"{prog.upper()} {who} on the hottest test day {hottest} "
-                                                f"(cost {cost:.1f})")
-            written.append(name)
+            save(fig_hottest_day(traj, hottest, f"{prog.upper()} {who} on the hottest test day {hottest} "
+                                                f"(cost {cost:.1f})"), f"fig9_11_hottest_{prog}_{who}.png")
 
     # Figure 12: PC daily cost per controller with the daily mean outdoor temperature.
     pc = rel[rel["program"] == "pc"]
@@ -262,7 +360,8 @@ CONTEXT = {
     "table2_time.md": "Training (total) and test (per day) seconds, ours beside the paper's Table 2.",
     "rel_error.md": "Relative error of the mean test cost vs OPT, per program, controller and lookahead.",
     "best_of_kind.md": "Each controller at its best lookahead, per program (Figure 8's numbers).",
-    "fig7_rel_error_vs_lookahead.png": "Figure 7: relative error vs lookahead, one panel per program; RBC dashed.",
+    "fig7_rel_error_vs_lookahead.png": "Figure 7: relative error vs lookahead, one panel per program; the "
+                                       "controllers that do not use K (OPT at 0, RBC) as horizontal levels.",
     "fig8_best_of_kind.png": "Figure 8: the best of each kind per program.",
     "fig13_cost_vs_online_time.png": "Figure 13: mean daily cost against online time per day, TOU.",
     "fig5_6_learning_curves.png": "Figures 5-6: training cost vs episodes (top) and wall time (bottom).",
@@ -275,8 +374,8 @@ def report(store: str, out: Path) -> Path:
     """Tables, figures and ``index.md``."""
     runs = load_runs(store)
     out.mkdir(parents=True, exist_ok=True)
-    lines = ["# lbcx report", "", f"Store: `{store}`; {len(runs)} finished runs (newest per program, controller, "
-             "lookahead).", ""]
+    lines = ["# lbcx report", "", f"Store: `{store}`; {len(runs)} finished runs (newest per program, controller "
+             "and, for the controllers that use one, lookahead).", ""]
     if runs.empty:
         lines += ["No finished runs: run `python run.py -m +experiment=paper` (or `smoke`) first."]
     else:

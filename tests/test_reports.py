@@ -10,7 +10,7 @@ import mlflow
 import pandas as pd
 import pytest
 
-from lbcx.reports import load_runs, missing_runs, report
+from lbcx.reports import figures, load_runs, missing_runs, report, tables
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -51,11 +51,15 @@ def test_smoke_grid_then_report(tmp_path):
     assert "tou/mpc/K=3" not in missing_runs(load_runs(store))
 
 
-def _fake_run(program: str, controller: str, lookahead: int, key: str, cost: float) -> str:
+def _fake_run(program: str, controller: str, lookahead: int, key: str, cost: float, rel: float = 0.0,
+              artifacts: Path | None = None) -> str:
+    """A FINISHED run as run() logs it: tags, test metrics and, given a folder, its artifacts."""
     mlflow.set_experiment(f"lbcx-{program}")
     with mlflow.start_run() as r:
         mlflow.set_tags({"controller": controller, "program": program, "lookahead": lookahead, "baseline_key": key})
-        mlflow.log_metrics({"test/cost_mean": cost, "test/rel_error_vs_opt": 0.0})
+        mlflow.log_metrics({"test/cost_mean": cost, "test/rel_error_vs_opt": rel})
+        if artifacts is not None:
+            mlflow.log_artifacts(str(artifacts))
     return r.info.run_id
 
 
@@ -75,3 +79,144 @@ def test_report_keeps_one_setting_per_program_and_names_the_rest(tmp_path):
     assert set(load_runs(store)["run_id"]) == {*miami, m3}
     with pytest.raises(FileNotFoundError, match=r"--store sqlite:///\S+/typo.db: no such file"):
         load_runs(f"sqlite:///{tmp_path}/typo.db")
+
+
+def test_default_run_alone_is_reported_with_its_opt_and_nothing_it_has_is_missing(tmp_path):
+    # `python run.py`: RBC at the default K=12 with the OPT baseline it computes first, also tagged K=12.
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    ids = [_fake_run("tou", "opt", 12, "month", 830.0), _fake_run("tou", "rbc", 12, "month", 907.0, rel=0.09)]
+    runs = load_runs(store)
+    assert set(runs["run_id"]) == set(ids) and runs.attrs["left_out"] == []
+    grid = {"opt": [3], "rbc": [3], "mpc": [3, 6]}
+    # OPT and RBC do not use K: their runs fill the grid's K=3 cells.
+    assert missing_runs(runs, grid) == [f"{p}/{c}/K={k}" for p in ("tou", "rtp", "pc") for c, ks in grid.items()
+                                        for k in ks if p != "tou" or c == "mpc"]
+    text = report(store, tmp_path / "reports").read_text()
+    assert "- tou/mpc/K=3" in text and "- rtp/opt/K=3" in text
+    assert "- tou/opt/K=3" not in text and "- tou/rbc/K=3" not in text
+
+
+def test_k_free_controllers_are_one_cell_per_setting(tmp_path):
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    month = [_fake_run("tou", c, 12, "month", 830.0 + i) for i, c in enumerate(("opt", "rbc", "mpc"))]
+    month_opt3 = _fake_run("tou", "opt", 3, "month", 830.0)  # the same OPT again, launched at another K
+    # Two parallel jobs of a short grid that each computed the OPT baseline, at K=3 and K=6: one OPT cell,
+    # so this setting has 2 cells (OPT, MPC K=3) against the month's 3 (OPT, RBC, MPC K=12).
+    short = [_fake_run("tou", "opt", 3, "short", 230.0), _fake_run("tou", "opt", 6, "short", 230.0),
+             _fake_run("tou", "mpc", 3, "short", 233.0, rel=0.01)]
+    runs = load_runs(store)
+    assert set(runs["run_id"]) == {month_opt3, *month[1:]}  # the newest OPT of the month, once
+    assert runs.attrs["left_out"] == [f"tou: 3 finished run(s) of another building, data or days than the 3 "
+                                      f"cells of baseline_key month: {short[2]}, {short[1]}, {short[0]}"]
+
+
+def test_tables_give_k_free_controllers_no_lookahead(tmp_path):
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    for prog, k in (("tou", 12), ("rtp", 3)):
+        _fake_run(prog, "opt", k, prog, 800.0)
+        _fake_run(prog, "rbc", k, prog, 900.0, rel=0.1)
+        _fake_run(prog, "mpc", 3, prog, 810.0, rel=0.01)
+    made = tables(load_runs(store), tmp_path / "t")
+    for stem in ("rel_error", "best_of_kind", "table2_time"):
+        csv = pd.read_csv(tmp_path / "t" / f"{stem}.csv")
+        k_free = csv["controller"].isin(["opt", "rbc"])
+        assert csv.loc[k_free, "lookahead"].isna().all() and (csv.loc[~k_free, "lookahead"] == 3).all(), stem
+        header, _, *rows = [[c.strip() for c in line.split("|")] for line in
+                            (tmp_path / "t" / f"{stem}.md").read_text().splitlines()]
+        cells = {(r[header.index("controller")], r[header.index("lookahead")]) for r in rows}
+        assert cells == {("mpc", "3"), ("rbc", "-")} | (set() if stem == "best_of_kind" else {("opt", "-")}), stem
+    # Table 2 has one row per K-free controller, its programs side by side, whatever K each run was launched at.
+    t2 = made["table2_time"]
+    assert sorted(t2["controller"]) == ["mpc", "opt", "rbc"]
+
+
+def _saved_figures(monkeypatch) -> dict[str, object]:
+    """The figures the report saves, by file name, kept as they were when saved."""
+    from matplotlib.figure import Figure
+
+    saved, savefig = {}, Figure.savefig
+
+    def record(fig, fname, *args, **kwargs):
+        savefig(fig, fname, *args, **kwargs)
+        saved[Path(fname).name] = fig
+
+    monkeypatch.setattr(Figure, "savefig", record)
+    return saved
+
+
+def _legends_clear_of_data(fig) -> list[str]:
+    """Each legend that covers an axes' data area or sticks out of the figure, as 'axes title: labels'."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    renderer = FigureCanvasAgg(fig).get_renderer()  # a closed figure has lost its canvas
+    legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None] + list(fig.legends)
+    bad = []
+    for leg in legends:
+        box = leg.get_window_extent(renderer)
+        inside = fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1 and fig.bbox.y0 <= box.y0 and box.y1 <= fig.bbox.y1
+        if not inside or any(box.overlaps(ax.bbox) for ax in fig.axes):
+            bad.append(", ".join(t.get_text() for t in leg.get_texts()))
+    return bad
+
+
+def test_fig7_shows_and_names_every_controller(tmp_path, monkeypatch):
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    _fake_run("tou", "opt", 3, "s", 800.0)
+    _fake_run("tou", "rbc", 3, "s", 1200.0, rel=0.5)
+    for k, rel in ((3, 0.1), (6, 0.05)):  # MPC and MPC-C equal: one line exactly on top of the other
+        _fake_run("tou", "mpc", k, "s", 800.0 * (1 + rel), rel=rel)
+        _fake_run("tou", "mpcc", k, "s", 800.0 * (1 + rel), rel=rel)
+    saved = _saved_figures(monkeypatch)
+    figures(load_runs(store), tmp_path / "f")
+    fig = saved["fig7_rel_error_vs_lookahead.png"]
+    tou = next(ax for ax in fig.axes if ax.get_title() == "TOU")
+    leg = tou.get_legend()
+    assert leg is not None
+    handles = dict(zip([t.get_text() for t in leg.get_texts()], leg.legend_handles, strict=True))
+    assert set(handles) == {"opt", "rbc", "mpc", "mpcc"}
+    # Lines that coincide stay told apart: another marker or line style each.
+    styles = {c: (h.get_marker(), h.get_linestyle()) for c, h in handles.items()}
+    assert len(set(styles.values())) == len(styles), styles
+    lines = {ln.get_label(): ln for ln in tou.get_lines()}
+    assert list(lines["mpc"].get_xdata()) == [3, 6] and list(lines["mpcc"].get_ydata()) == [0.1, 0.05]
+    assert set(lines["rbc"].get_ydata()) == {0.5} and set(lines["opt"].get_ydata()) == {0.0}  # K-free: level
+    assert _legends_clear_of_data(fig) == []
+
+
+def _day_artifacts(folder: Path, limit: bool) -> Path:
+    """daily.csv and trajectories.parquet of two 12-step days, the second the hotter."""
+    folder.mkdir(parents=True)
+    rows = []
+    for date, t_oa in (("2020-08-01", 28.0), ("2020-08-02", 33.0)):
+        for step in range(12):
+            row = {"date": date, "step": step, "T_supply": 12.0, "band_lo": 20.0, "band_hi": 24.5,
+                   "p_chiller": 20.0 + step, "p_fan": 5.0, "p_total": 25.0 + step, "T_oa": t_oa}
+            row |= {f"T_{z}": 22.0 + 0.1 * z + 0.05 * step for z in range(1, 6)}
+            row |= {f"m_{z}": 0.5 * z for z in range(1, 6)}
+            rows.append(row | ({"limit": 40.0} if limit else {}))
+    pd.DataFrame(rows).to_parquet(folder / "trajectories.parquet", index=False)
+    pd.DataFrame({"date": ["2020-08-01", "2020-08-02"], "mean_T_oa": [28.0, 33.0], "cost": [10.0, 12.0]}).to_csv(
+        folder / "daily.csv", index=False)
+    return folder
+
+
+def test_hottest_day_legends_leave_the_data_clear_and_name_every_line(tmp_path, monkeypatch):
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    mlflow.create_experiment("lbcx-pc", artifact_location=(tmp_path / "artifacts").as_uri())
+    _fake_run("pc", "opt", 3, "s", 10.0, artifacts=_day_artifacts(tmp_path / "opt", limit=True))
+    _fake_run("pc", "mpc", 3, "s", 11.0, rel=0.1, artifacts=_day_artifacts(tmp_path / "mpc", limit=True))
+    saved = _saved_figures(monkeypatch)
+    written = figures(load_runs(store), tmp_path / "f")
+    assert {"fig9_11_hottest_pc_opt.png", "fig9_11_hottest_pc_mpc.png"} <= set(written)
+    for name in ("fig9_11_hottest_pc_opt.png", "fig9_11_hottest_pc_mpc.png"):
+        fig = saved[name]
+        assert "2020-08-02" in fig.get_suptitle(), name
+        assert _legends_clear_of_data(fig) == [], name
+        labels = {t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()}
+        assert labels >= {*(f"T_{z}" for z in range(1, 6)), "comfort band", *(f"m_{z}" for z in range(1, 6)),
+                          "T_supply", "p_chiller", "p_fan", "p_total", "limit"}, name
