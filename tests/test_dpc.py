@@ -7,12 +7,11 @@ import numpy as np
 import pytest
 import torch
 
-from lbcx.app import compose_config
+from lbcx.app import compose_config, run
 from lbcx.controllers.constant import Constant
 from lbcx.controllers.dpc import DPC, rollout, to_batch
 from lbcx.features import Features
 from lbcx.simulate import simulate
-from lbcx.tracking import run
 
 
 def test_features_layout_and_padding(short_tou, building):
@@ -133,5 +132,6 @@ def test_interrupted_learner_is_resumed_on_rerun(left_as, tmp_path, monkeypatch)
 def test_bad_checkpoint_is_one_clear_error(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     uri = f"sqlite:///{tmp_path}/mlflow.db"
-    with pytest.raises(ValueError, match=r"checkpoint best\.pt of run 'nope' not found"):
+    with pytest.raises(ValueError, match=r"controller.checkpoint=nope: no such run in sqlite:///"):
         run(compose_config([*TRAIN, "controller.checkpoint=nope", f"mlflow.tracking_uri={uri}"]))
+    assert len(mlflow.search_runs(search_all_experiments=True)) == 0  # refused before OPT or any run

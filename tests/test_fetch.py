@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -40,4 +41,4 @@ def test_the_suite_without_data_stops_in_one_line(tmp_path):
     assert proc.returncode == 3, out
     lines = [ln for ln in out.splitlines() if "LBCX_DATA_DIR" in ln]
     assert len(lines) == 1 and "set LBCX_DATA_DIR to a folder holding models.p" in lines[0], out
-    assert "Traceback" not in out and " passed" not in out and " failed" not in out, out
+    assert "Traceback" not in out and not re.search(r"\d+ (passed|failed|error)", out), out  # no test ran
