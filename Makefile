@@ -26,23 +26,23 @@ lint:
 # Every benchmark section beside the paper's numbers: about 2 hours, most of it the MPC-CL and RLC
 # training runs.  BENCH_ARGS="opt sim mpc": the solver timings alone, about 10 minutes.
 bench:
-	$(BIN)/python -m lbcx.bench $(BENCH_ARGS)
+	$(BIN)/python -m lbcx.cli.bench $(BENCH_ARGS)
 
 # Grid-search the RBC schedules on the training days (paste the YAML into conf/controller/rbc.yaml).
 rbc-search:
-	$(BIN)/python -m lbcx.tune_rbc
+	$(BIN)/python -m lbcx.cli.tune_rbc
 
 # The paper's tables and figures from the MLflow store (STORE=..., default the embedded one) into OUT=runs/reports/.
 STORE ?= sqlite:///runs/mlflow.db
 OUT ?= runs/reports
 tables:
-	$(BIN)/python -m lbcx.reports tables --store $(STORE) --out $(OUT)
+	$(BIN)/python -m lbcx.cli.reports tables --store $(STORE) --out $(OUT)
 
 figures:
-	$(BIN)/python -m lbcx.reports figures --store $(STORE) --out $(OUT)
+	$(BIN)/python -m lbcx.cli.reports figures --store $(STORE) --out $(OUT)
 
 report:
-	$(BIN)/python -m lbcx.reports report --store $(STORE) --out $(OUT)
+	$(BIN)/python -m lbcx.cli.reports report --store $(STORE) --out $(OUT)
 
 clean:
 	rm -rf .pytest_cache .ruff_cache

@@ -25,9 +25,8 @@ log = logging.getLogger("lbcx")
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> None:
-    from lbcx.app import ConfigError
+    from lbcx.app import ConfigError, run
     from lbcx.data import DataError
-    from lbcx.tracking import run
 
     try:
         table = run(cfg)

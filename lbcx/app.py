@@ -1,13 +1,27 @@
-"""The experiment: config -> data -> scenario -> controller -> simulator -> metrics -> tracker.
+"""The experiment, read top to bottom: :func:`run` is the whole pipeline of one job.
 
-``run.py`` is a thin Hydra entry point around :func:`run`; tests call
-:func:`run` with configs from Hydra's compose API.
+    run(cfg)
+      select     the experiment's grid and per-controller overrides   (in_grid, with_controller_overrides)
+      build      validate the config, load every input                (build -> Experiment)
+      open       threads, the MLflow store, checks needing the store (open_store, preflight)
+      baseline   OPT's mean test cost: found in the store, or run first (baseline)
+      run_controller
+        decide   FINISHED already (skip), interrupted (resume), or new (decide -> Job)
+        fit      learners train on the training days, validate on the validation days
+        evaluate the closed loop on the exact plant over the test days, per-day KPIs
+        log      metrics, daily table, trajectories, hottest-day figure (log_results)
+
+``run.py`` is a thin Hydra entry point around :func:`run`; tests call it with
+configs from Hydra's compose API (:func:`compose_config`).  MLflow is reached
+only through :mod:`lbcx.tracking`.
 """
 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+import tempfile
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -17,13 +31,16 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from lbcx import config as schema
+from lbcx import tracking
 from lbcx.building.physics import N_ACTIONS, Building
 from lbcx.data import GainsModel, Inputs, load_inputs, select_days
 from lbcx.data.series import STEPS_PER_DAY
-from lbcx.metrics import daily_kpis
+from lbcx.metrics import daily_kpis, solver_metrics
+from lbcx.plots import fig_hottest_day, save
 from lbcx.programs import Program
 from lbcx.scenario import Scenario, make_scenario
 from lbcx.simulate import Rollout, simulate
+from lbcx.threads import use_threads
 
 log = logging.getLogger(__name__)
 
@@ -43,6 +60,23 @@ class ConfigError(ValueError):
 
 def validate(cfg: DictConfig) -> None:
     """Refuse bad configs before any work starts, naming the key."""
+    _check_shape(cfg)
+    problems = [
+        schema.check_target_keys(cfg.controller, "controller", bound=("building",)),
+        schema.check_target_keys(cfg.program, "program"),
+        schema.unknown_keys([str(k) for k in cfg.building], ["params", "gains"], "building"),
+        schema.unknown_keys(list(cfg.building.params), list(Building.__dataclass_fields__), "building.params"),
+        schema.check_target_keys(OmegaConf.create({"_target_": "lbcx.data.GainsModel", **cfg.building.gains}),
+                                 "building.gains"),
+        _trainer_problem(cfg),
+    ]
+    if (msg := next((p for p in problems if p), None)) is not None:
+        raise ConfigError(msg)
+    _check_values(cfg)
+
+
+def _check_shape(cfg: DictConfig) -> None:
+    """Keys the schema knows, values set, groups chosen, the lookahead, action box and day window."""
     if (msg := schema.unknown_schema_keys(cfg)) is not None:
         raise ConfigError(msg)
     missing = sorted(k for k in OmegaConf.missing_keys(cfg) if not k.startswith("hydra"))
@@ -69,29 +103,26 @@ def validate(cfg: DictConfig) -> None:
     if not (0 <= s < STEPS_PER_DAY and 1 <= n <= STEPS_PER_DAY - s):
         raise ConfigError(f"days.start_step={s}, days.n_steps={n}: window does not fit a day of "
                           f"{STEPS_PER_DAY} steps")
-    problems = [
-        schema.check_target_keys(cfg.controller, "controller", bound=("building",)),
-        schema.check_target_keys(cfg.program, "program"),
-        schema.unknown_keys([str(k) for k in cfg.building], ["params", "gains"], "building"),
-        schema.unknown_keys(list(cfg.building.params), list(Building.__dataclass_fields__), "building.params"),
-        schema.check_target_keys(OmegaConf.create({"_target_": "lbcx.data.GainsModel", **cfg.building.gains}),
-                                 "building.gains"),
-    ]
+
+
+def _trainer_problem(cfg: DictConfig) -> str | None:
+    """The trainer's keys against those its controller declares (a trainer it does not use would be
+    ignored, yet be part of the config hash: the same run twice under two hashes)."""
     trainer_defaults = schema.trainer_defaults(cfg.controller)
     trainer_name, trainer_keys = cfg.trainer.get("name", "none"), [str(k) for k in cfg.trainer if k != "name"]
     if trainer_defaults is None:
-        if trainer_name != "none" or trainer_keys:
-            # It would be ignored, yet be part of the config hash: the same run twice under two hashes.
-            with_keys = f" with {', '.join(sorted(trainer_keys))}" if trainer_keys else ""
-            problems.append(f"trainer={trainer_name}{with_keys}: controller={cfg.controller.name} takes no trainer "
-                            "(trainer=none)")
-    elif trainer_keys and not set(trainer_keys) & set(trainer_defaults):
-        problems.append(f"trainer={trainer_name} does not fit controller={cfg.controller.name}: none of its keys "
-                        f"{sorted(trainer_keys)} is one of {sorted(trainer_defaults)}")
-    else:
-        problems.append(schema.unknown_keys(trainer_keys, list(trainer_defaults), "trainer"))
-    if (msg := next((p for p in problems if p), None)) is not None:
-        raise ConfigError(msg)
+        if trainer_name == "none" and not trainer_keys:
+            return None
+        with_keys = f" with {', '.join(sorted(trainer_keys))}" if trainer_keys else ""
+        return f"trainer={trainer_name}{with_keys}: controller={cfg.controller.name} takes no trainer (trainer=none)"
+    if trainer_keys and not set(trainer_keys) & set(trainer_defaults):
+        return (f"trainer={trainer_name} does not fit controller={cfg.controller.name}: none of its keys "
+                f"{sorted(trainer_keys)} is one of {sorted(trainer_defaults)}")
+    return schema.unknown_keys(trainer_keys, list(trainer_defaults), "trainer")
+
+
+def _check_values(cfg: DictConfig) -> None:
+    """Counts, the seed and the data files."""
     if cfg.workers < 1:
         raise ConfigError(f"workers={cfg.workers}: must be at least 1")
     if cfg.threads is not None and cfg.threads < 1:
@@ -164,3 +195,198 @@ def evaluate(exp: Experiment, controller: Any, scenario: Scenario) -> tuple[Roll
     rollout = simulate(controller, scenario, exp.building, exp.cfg.lookahead, progress=exp.cfg.progress,
                        workers=exp.cfg.workers)
     return rollout, daily_kpis(rollout, exp.building.dt_h)
+
+
+# --- the pipeline -------------------------------------------------------------------------------------------
+
+
+def run(cfg: DictConfig) -> pd.DataFrame:
+    """One job: its controller's run, with OPT's first when the store has no baseline for it."""
+    if not in_grid(cfg):
+        log.info("%s with lookahead=%s is not in this experiment's grid: skipped", cfg.controller.name, cfg.lookahead)
+        return pd.DataFrame(columns=["run_id", "controller", "program", "lookahead"])
+    cfg = with_controller_overrides(cfg)
+    exp = build(cfg)
+    open_store(exp)
+    preflight(exp)
+    key = tracking.baseline_key(cfg, exp.inputs.exogenous_sha256, exp.test_days)
+    # One OPT per baseline key, whoever needs it first: concurrent runs of the same setting wait for it.
+    lock = tracking.store_lock(cfg.mlflow.tracking_uri, f"baseline-{key}")
+    with tracking.held(lock, "the OPT baseline another run computes"):
+        ref, rows = baseline(exp, key)
+        if ref is None and cfg.controller.name == "opt":  # this run is the baseline the others wait for
+            return pd.DataFrame([run_controller(exp, cfg.controller, key, None)])
+    rows.append(run_controller(exp, cfg.controller, key, ref))
+    return pd.DataFrame(rows)
+
+
+def in_grid(cfg: DictConfig) -> bool:
+    """Whether this (controller, lookahead) belongs to the experiment's grid (always, without a grid)."""
+    if not cfg.get("grid"):
+        return True
+    allowed = cfg.grid.get(cfg.controller.name)
+    return allowed is not None and cfg.lookahead in list(allowed)
+
+
+def with_controller_overrides(cfg: DictConfig) -> DictConfig:
+    """``cfg`` with the experiment's overrides for its controller merged in."""
+    extra = (cfg.get("overrides_by_controller") or {}).get(cfg.controller.name)
+    if not extra:
+        return cfg
+    merged = OmegaConf.merge(cfg, OmegaConf.create(OmegaConf.to_container(extra, resolve=False)))
+    assert isinstance(merged, DictConfig)
+    return merged
+
+
+def open_store(exp: Experiment) -> None:
+    """Size this job's threads to its cores, and open the MLflow store and the program's experiment."""
+    use_threads(exp.cfg.threads)
+    tracking.setup(exp.cfg)
+
+
+#: Run ids a controller config may name, and the checkpoint artifact each must have.
+RUN_ID_KEYS = {("controller", "checkpoint"): "checkpoints/best", ("trainer", "resume_from"): "checkpoints/last"}
+
+
+def preflight(exp: Experiment) -> None:
+    """Everything that can be checked before any work: the controller builds from its settings and
+    accepts the test days (a replay schedule covers them), and the runs it names exist in the store
+    with the checkpoint it needs."""
+    cfg = exp.cfg
+    try:
+        controller = exp.controller(cfg.controller)
+        if hasattr(controller, "validate"):
+            controller.validate(exp.scenario("test"))
+    except ValueError as err:  # the controllers' own checks of their settings (DataError included)
+        raise ConfigError(str(err)) from err
+    for (group, key), artifact in RUN_ID_KEYS.items():
+        node = cfg.controller if group == "controller" else cfg.controller.get("trainer")
+        run_id = node.get(key) if isinstance(node, DictConfig) else None
+        if not run_id:
+            continue
+        if not tracking.has_run(str(run_id)):
+            raise ConfigError(f"{group}.{key}={run_id}: no such run in {cfg.mlflow.tracking_uri}")
+        if not tracking.has_checkpoint(str(run_id), artifact):
+            raise ConfigError(f"{group}.{key}={run_id}: the run has no {artifact} checkpoint (it trained no "
+                              "learner, or died before its first checkpoint)")
+
+
+def baseline(exp: Experiment, key: str) -> tuple[float | None, list[dict[str, Any]]]:
+    """OPT's mean test cost for this setting, and the rows of the runs made to get it: found in the
+    store, or computed now as its own run (unless ``baseline=false`` or the job is OPT itself)."""
+    ref = tracking.find_baseline(key)
+    if ref is not None or not exp.cfg.baseline or exp.cfg.controller.name == "opt":
+        return ref, []
+    opt_cfg = OmegaConf.load(CONF_DIR / "controller" / "opt.yaml")
+    opt_cfg.pop("defaults", None)
+    opt_cfg.progress = exp.cfg.progress
+    log.info("no OPT baseline for this program/data/days in the store: computing it first")
+    row = run_controller(exp, opt_cfg, key, None)
+    return row["cost_mean"], [row]
+
+
+@dataclass
+class Job:
+    """What one controller's run is, before it starts: its name, keys, resolved config, and the
+    FINISHED run it can be skipped for (``done``) or the interrupted one it resumes."""
+
+    name: str
+    run_name: str
+    controller_cfg: DictConfig
+    full: dict[str, Any]
+    inputs: dict[str, str]
+    config_hash: str
+    done: pd.Series | None = None
+    resume: str | None = None
+    tags: dict[str, Any] = field(default_factory=dict)
+
+
+def decide(exp: Experiment, controller_cfg: DictConfig, key: str) -> Job:
+    """Key the run on its config and input files; find a FINISHED run to skip for, or an interrupted
+    learner to resume (a killed one, left RUNNING, is marked KILLED)."""
+    cfg = exp.cfg
+    full = OmegaConf.to_container(cfg, resolve=True)
+    full["controller"] = OmegaConf.to_container(controller_cfg, resolve=True)
+    inputs = tracking.input_digests(exp.inputs.exogenous_sha256, full["controller"])
+    h = tracking.config_hash(full, inputs)
+    job = Job(controller_cfg.name, f"{controller_cfg.name}-{cfg.program.name}-K{cfg.lookahead}", controller_cfg,
+              full, inputs, h)
+    prev = tracking.previous_runs(h)
+    done = prev[prev["status"] == "FINISHED"] if len(prev) else prev
+    if len(done) and not cfg.force:
+        job.done = done.iloc[0]
+        return job
+    job.resume = tracking.interrupted_with_checkpoint(prev, controller_cfg)
+    if job.resume is not None:
+        if prev.set_index("run_id").loc[job.resume, "status"] == "RUNNING":  # killed: it never ended itself
+            tracking.mark_killed(job.resume)
+        job.controller_cfg = OmegaConf.merge(controller_cfg, {"trainer": {"resume_from": job.resume}})
+        full["controller"]["trainer"]["resume_from"] = job.resume
+    job.tags = {"controller": job.name, "program": cfg.program.name, "lookahead": cfg.lookahead,
+                "git_commit": tracking.git_commit(), "baseline_key": key, "seed": cfg.seed, "config_hash": h,
+                **{f"input_sha256.{k}": v for k, v in inputs.items()}}
+    return job
+
+
+def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str, ref: float | None) -> dict[str, Any]:
+    """One tracked run: decide, fit (learners), evaluate on the test days, log; returns its summary row."""
+    job = decide(exp, controller_cfg, key)
+    if job.done is not None:
+        r = job.done
+        log.info("%s: already FINISHED in the store with the same config (run %s); skipping (force=true re-runs)",
+                 job.run_name, r["run_id"])
+        means = {k: r.get(f"metrics.{tracking.kpi_metric(k)}", float("nan")) for k in tracking.SUMMARY_KPIS}
+        return summary(r["run_id"], exp.cfg, job.name, r.get("metrics.test/rel_error_vs_opt", float("nan")), means,
+                       skipped=True)
+    if job.resume is not None:
+        log.info("%s: resuming the interrupted run %s from its last checkpoint", job.run_name, job.resume)
+    with tracking.started(job.run_name, job.tags, job.full) as run_id:
+        controller = exp.controller(job.controller_cfg)
+        train_s = fit(exp, controller)
+        try:
+            rollout, daily = evaluate(exp, controller, exp.scenario("test"))
+        finally:
+            if hasattr(controller, "close"):  # release training resources (e.g. RLlib's actors)
+                controller.close()
+        means = {k: float(daily[k].mean()) for k in tracking.SUMMARY_KPIS}
+        ref = means["cost"] if job.name == "opt" else ref
+        rel = (means["cost"] - ref) / ref if ref else float("nan")
+        daily["rel_error_vs_opt"] = rel
+        log_results(job, controller, rollout, daily, means, rel, train_s)
+    return summary(run_id, exp.cfg, job.name, rel, means)
+
+
+def fit(exp: Experiment, controller: Any) -> float:
+    """Train a learner on the training days (validating on the test days); its seconds."""
+    tic = time.perf_counter()
+    if hasattr(controller, "fit"):
+        controller.fit(exp.scenario("train"), tracking.mlflow, val=exp.scenario("test"))
+    return time.perf_counter() - tic
+
+
+def log_results(job: Job, controller: Any, rollout: Rollout, daily: pd.DataFrame, means: dict[str, float],
+                rel: float, train_s: float) -> None:
+    """Metrics, the daily table, every step's trajectory, the hottest test day's figure, solver stats."""
+    stats = getattr(controller, "stats", None)
+    tracking.log_metrics({**{tracking.kpi_metric(k): v for k, v in means.items()},
+                          "test/rel_error_vs_opt": rel, "train/time_s": train_s,
+                          "test/wall_per_day_s": rollout.wall_s / len(daily), **solver_metrics(stats)})
+    traj = rollout.trajectories()
+    hottest = daily.loc[daily["mean_T_oa"].idxmax(), "date"]
+    hot_cost = daily.set_index("date").loc[hottest, "cost"]
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        daily.to_csv(folder / "daily.csv", index=False)
+        traj.to_parquet(folder / "trajectories.parquet", index=False)
+        save(fig_hottest_day(traj, hottest, f"{job.run_name} on the hottest test day {hottest} "
+                                            f"(cost {hot_cost:.1f})"), folder / "hottest_day.png")
+        if stats:
+            pd.DataFrame(stats).to_csv(folder / "solver_stats.csv", index=False)
+        tracking.log_folder(folder)
+
+
+def summary(run_id: str, cfg: DictConfig, name: str, rel: float, means: dict[str, float],
+            **extra: Any) -> dict[str, Any]:
+    """The row of a run in the table :func:`run` returns."""
+    return {"run_id": run_id, "controller": name, "program": cfg.program.name, "lookahead": cfg.lookahead,
+            "rel_error_vs_opt": rel, **extra, **{f"{k}_mean": v for k, v in means.items()}}

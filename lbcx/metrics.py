@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
@@ -40,3 +42,17 @@ def daily_kpis(rollout: Rollout, dt_h: float) -> pd.DataFrame:
         "time_per_day_s": np.full(sc.n_days, rollout.controller_time_s / sc.n_days),
         "mean_T_oa": sc.w[:, :, 0].mean(1),
     })
+
+
+def solver_metrics(stats: list[dict[str, Any]] | None) -> dict[str, float]:
+    """Solve counts and times of optimisation-based controllers (empty for the others)."""
+    if not stats:
+        return {}
+    st = pd.DataFrame(stats)
+    out = {"test/solver_failures": float((~st["success"].astype(bool)).sum()), "test/solves": float(len(st))}
+    if "solve_s" in st:
+        out["test/solve_s_median"] = float(st["solve_s"].median())
+        out["test/solve_s_p95"] = float(st["solve_s"].quantile(0.95))
+    if "iterations" in st:
+        out["test/iterations_median"] = float(st["iterations"].median())
+    return out

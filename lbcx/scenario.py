@@ -1,4 +1,4 @@
-"""A batch of days as arrays, and the one place observations are made.
+"""A batch of days as arrays, the one place observations are made, and the controller interface.
 
 ``Scenario`` holds everything a day needs (exogenous inputs, prices, limits,
 comfort band, initial temperatures) for ``B`` days at once, so the simulator
@@ -6,6 +6,21 @@ and the learners are vectorised over days.  ``Scenario.observe`` builds what a
 controller may see at step ``t`` (paper section 2.5): exact K-step forecasts
 of weather (assumption A.2), the program's information, where RTP is
 forecast by the day-ahead price.  Forecast error, when added, goes there.
+
+A controller is built from config (``_target_`` + ``hydra.utils.instantiate``)
+with the :class:`~lbcx.building.Building` and its own parameters, then:
+
+* ``reset(scenario)`` once per batch of days;
+* ``act(obs) -> [B, 6]`` at every step, batched over days;
+* learners also ``fit(train_scenario, tracker, val=val_scenario)``: train on the
+  training days, log curves and checkpoints to the tracker (the ``mlflow``
+  module in a run), score checkpoints on ``val``;
+* optionally ``validate(scenario)``: refuse, before any work, days it cannot act on.
+
+Causal controllers must decide from the observation alone.  ``reset`` sees the
+whole scenario so a controller can size buffers; only the OPT baseline (an
+oracle by definition: open-loop with perfect knowledge, paper section 3.1)
+reads the future from it.
 """
 
 from __future__ import annotations
@@ -13,6 +28,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import pandas as pd
@@ -135,3 +151,21 @@ def make_scenario(
         band_lo=inputs.band_lo[sl].copy(), band_hi=inputs.band_hi[sl].copy(),
         T0=np.broadcast_to(t0, (len(days), 5)).copy(), event=tuple(program.event),
     )
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """Reset for a batch of days, act on an observation."""
+
+    name: str
+
+    def reset(self, scenario: Scenario) -> None: ...
+
+    def act(self, obs: Observation) -> np.ndarray: ...
+
+
+@runtime_checkable
+class Learner(Controller, Protocol):
+    """A controller with offline training on training days."""
+
+    def fit(self, train: Scenario, tracker: Any = None, val: Scenario | None = None) -> None: ...

@@ -18,8 +18,7 @@ from tqdm.auto import tqdm
 
 from lbcx.building import physics as phy
 from lbcx.building.physics import ACTION_NAMES, N_ACTIONS, Building
-from lbcx.controllers.base import Controller
-from lbcx.scenario import Scenario
+from lbcx.scenario import Controller, Scenario
 from lbcx.threads import per_worker
 
 COST_TERMS = ("energy_cost", "comfort_cost", "pc_cost", "cost")

@@ -11,8 +11,7 @@ import pandas as pd
 import pytest
 from hydra.errors import ConfigCompositionException, MissingConfigException
 
-from lbcx.app import ConfigError, build, compose_config
-from lbcx.tracking import run
+from lbcx.app import ConfigError, build, compose_config, run
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = ["days.test.limit=1", "days.train.limit=1", "days.start_step=120", "days.n_steps=24", "progress=false"]
@@ -149,12 +148,12 @@ def test_finished_config_is_skipped_unless_forced(store):
 
 
 def test_failed_run_is_marked_failed(store, monkeypatch):
-    import lbcx.tracking
+    import lbcx.app
 
     def crash(*args, **kwargs):
         raise RuntimeError("the closed loop crashed")
 
-    monkeypatch.setattr(lbcx.tracking, "evaluate", crash)  # a failure once the run has started
+    monkeypatch.setattr(lbcx.app, "evaluate", crash)  # a failure once the run has started
     with pytest.raises(RuntimeError, match="the closed loop crashed"):
         run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}", "controller=constant", "baseline=false"))
     runs = _runs(store)
@@ -325,7 +324,7 @@ def test_rbc_grid_search_through_the_app(store):
 
 
 def test_experiment_grids_compose_and_filter():
-    from lbcx.tracking import in_grid, with_controller_overrides
+    from lbcx.app import in_grid, with_controller_overrides
 
     paper = cfg_of("+experiment=paper", "controller=mpccl", "lookahead=24")
     assert not in_grid(paper) and in_grid(cfg_of("+experiment=paper", "controller=mpccl", "lookahead=12"))

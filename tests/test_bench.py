@@ -6,7 +6,7 @@ from dataclasses import replace
 
 import pytest
 
-from lbcx import bench
+from lbcx.cli import bench
 
 
 def test_bench_mpc_repeats_report_the_median_and_range_of_the_runs(monkeypatch):

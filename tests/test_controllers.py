@@ -218,7 +218,7 @@ def test_squared_distance_forms_agree(building):
     """outside_sq is the squared band deviation / power excess; the NLP's aux form has the same minimum."""
     import casadi as ca
 
-    from lbcx.controllers.opt import projection_ops
+    from lbcx.solvers.nlp import projection_ops
 
     v = np.array([15.0, 20.0, 22.0, 24.5, 27.25])
     assert np.allclose(phy.outside_sq(v, 20.0, 24.5), [25.0, 0.0, 0.0, 0.0, 2.75**2])
@@ -238,10 +238,10 @@ def test_squared_distance_forms_agree(building):
 @pytest.mark.parametrize("program", ["tou", "pc"])
 def test_smooth_and_kinked_day_problems_agree(program, inputs, building):
     """OPT's aux-variable NLP (the default) and the plain max(., 0)^2 NLP reach the same day optimum (to 0.05%)."""
-    from lbcx.controllers.opt import build_day_problem
     from lbcx.data import select_days
     from lbcx.programs import PC, TOU
     from lbcx.scenario import make_scenario
+    from lbcx.solvers.nlp import build_day_problem
 
     prog = TOU() if program == "tou" else PC()
     sc = make_scenario(inputs, prog, select_days("2020-08-03", "2020-08-03"), start_step=132, n_steps=60, T0=24.0)

@@ -7,18 +7,19 @@ import mlflow
 import numpy as np
 import pytest
 
-from lbcx.app import compose_config
+from lbcx.app import compose_config, run
 from lbcx.building import physics as phy
 from lbcx.controllers.mpc import MPC
-from lbcx.controllers.mpcc import MPCC, build_convex_problem, solve_convex, sparse_values
+from lbcx.controllers.mpcc import MPCC
 from lbcx.controllers.opt import OPT
 from lbcx.controllers.rbc import RBC
-from lbcx.controllers.receding import Plan, RecedingHorizon, window
+from lbcx.controllers.receding import RecedingHorizon
 from lbcx.data import select_days
 from lbcx.programs import PC, TOU
 from lbcx.scenario import make_scenario
 from lbcx.simulate import simulate
-from lbcx.tracking import run
+from lbcx.solvers.convex import build_convex_problem, solve_convex, sparse_values
+from lbcx.solvers.horizon import Plan, window
 
 
 @pytest.fixture(scope="module")
@@ -370,7 +371,7 @@ def test_compiled_library_is_cached_and_a_missing_compiler_falls_back(tmp_path, 
     a failing one the functions stay on CasADi's VM, with one warning, and still evaluate the same."""
     import casadi as ca
 
-    from lbcx import compiled
+    from lbcx.solvers import compiled
 
     monkeypatch.setenv("LBCX_CACHE_DIR", str(tmp_path))
     x = ca.SX.sym("x", 2)

@@ -7,14 +7,13 @@ import numpy as np
 import pytest
 import torch
 
-from lbcx.app import compose_config
+from lbcx.app import compose_config, run
 from lbcx.controllers.mpcc import MPCC
 from lbcx.controllers.mpccl import MPCCL, horizons, terminal_window
 from lbcx.data import select_days
 from lbcx.programs import TOU
 from lbcx.scenario import make_scenario
 from lbcx.simulate import simulate
-from lbcx.tracking import run
 
 
 @pytest.fixture(scope="module")

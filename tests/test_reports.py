@@ -10,7 +10,7 @@ import mlflow
 import pandas as pd
 import pytest
 
-from lbcx.reports import figures, load_runs, missing_runs, report, tables
+from lbcx.cli.reports import figures, load_runs, missing_runs, report, tables
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -5,8 +5,7 @@ from __future__ import annotations
 import mlflow
 import pytest
 
-from lbcx.app import compose_config
-from lbcx.tracking import run
+from lbcx.app import compose_config, run
 
 TINY = ["controller=rlc", "lookahead=3", "days.train.limit=2", "days.test.limit=1", "days.start_step=120",
         "days.n_steps=24", "controller.hidden=[16]", "trainer.train_batch_size=96", "trainer.minibatch_size=48",

@@ -17,7 +17,6 @@ from lbcx.building.physics import (
     step,
     step_linearized,
     temps,
-    zone_temps,
 )
 
 __all__ = [
@@ -39,5 +38,4 @@ __all__ = [
     "step",
     "step_linearized",
     "temps",
-    "zone_temps",
 ]

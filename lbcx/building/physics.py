@@ -120,10 +120,6 @@ def temps(b: Building, x: Any, ops: Ops = NUMPY) -> Any:
     return ops.shift(ops.scale(x, b.C), b.mean_output)
 
 
-#: Historical name of :func:`temps`.
-zone_temps = temps
-
-
 def _update(b: Building, x: Any, w: Any, T: Any, cooling: Any, ops: Ops) -> Any:
     """``x' = A x + B^T features`` for all zones at once, with the cooling feature given by the caller."""
     t_oa = ops.cols(w, 0, 1)

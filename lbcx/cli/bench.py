@@ -1,6 +1,6 @@
 """Benchmarks, printed beside the paper's numbers (Table 2).
 
-    python -m lbcx.bench [opt] [sim] [mpc] [--days N] [--programs tou rtp pc] [--lookaheads 3 6 12 24 36 48]
+    python -m lbcx.cli.bench [opt] [sim] [mpc] [--days N] [--programs tou rtp pc] [--lookaheads 3 6 12 24 36 48]
 
 Every time is measured on this machine, one process, unless a column says
 workers.  The ``machine`` rows time a fixed workload (:func:`reference_s`)
@@ -59,13 +59,14 @@ from lbcx.app import build, compose_config
 from lbcx.controllers.constant import Constant
 from lbcx.controllers.mpc import MPC
 from lbcx.controllers.mpcc import MPCC
-from lbcx.controllers.opt import OPT, build_day_problem
+from lbcx.controllers.opt import OPT
 from lbcx.paper import TRAIN_S, paper_test_s
 from lbcx.simulate import simulate
+from lbcx.solvers.nlp import build_day_problem
 from lbcx.training import score
 
 SECTIONS = ("opt", "sim", "mpc", "dpc", "parallel", "mpccl", "rlc")
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _experiment(program: str, days: int):
@@ -120,8 +121,8 @@ def bench_mpc(programs: list[str], days: int, lookaheads: list[int],
               names: tuple[str, ...] = ("mpc", "mpcc"), repeats: int = 1) -> list[dict[str, Any]]:
     """One row per controller, program and K; with ``repeats`` > 1 each is run that many times (a new
     controller each time, its problems already built) and ``s_per_day`` is the median, beside the
-    fastest and slowest run: on this shared machine identical MPC-C runs took 1.15-1.56 s per day
-    within minutes while the reference workload stayed at 0.35 s."""
+    fastest and slowest run: on a shared machine identical runs differ by tens of percent within
+    minutes, even while the reference workload does not move."""
     rows = []
     for prog in programs:
         exp = _experiment(prog, days)
@@ -162,7 +163,8 @@ def bench_mpc(programs: list[str], days: int, lookaheads: list[int],
     return rows
 
 
-#: The DPC benchmark's training settings (measured best of a few: batch 8, lr 2e-3, 70 epochs).
+#: The DPC benchmark's training settings, with :func:`bench_dpc`'s 70 epochs (the best of a few:
+#: docs/decisions.md).
 DPC_BENCH = ("trainer.lr=2e-3", "trainer.batch_days=8")
 
 
@@ -292,11 +294,8 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8) -> 
     return rows
 
 
-#: The RLC benchmark's PPO settings: lr 3e-4 (1 x 1, 15 min, TOU K=3: +51% vs OPT; 1e-3: +139%;
-#: the paper's 5e-5 before reward scaling: +107%) with the trainer's other defaults (1 env runner x
-#: 8 environments, grad_clip 0.5, free_log_std).  Measured Dec 2026: +58.5% / +14.8% / +10.4% vs
-#: OPT after 15 / 30 / 60 min (best validated +52.9% / +13.4% / +7.6%; target 10%).  Before the
-#: two stabilisers, 1 x 8: +104% / +91% / +88%; 1 x 1: +56% / +49% / +24.8%.
+#: The RLC benchmark's PPO settings: lr 3e-4 (the best of the rates tried, docs/decisions.md) with
+#: the trainer's other defaults (1 env runner x 8 environments, grad_clip 0.5, free_log_std).
 RLC_BENCH = ("trainer.lr=3e-4",)
 
 
@@ -348,8 +347,7 @@ def reference_s(repeats: int = 3) -> float:
     """Seconds for a fixed workload (sparse LDL-like factorisations and a Python loop), best of ``repeats``.
 
     A shared or throttled machine runs the same code at different speeds from
-    hour to hour (this 2-core one: OPT on the same PC days, same iterations,
-    from 1.25 to 1.9 s per day within a day).  Printed before and after the
+    hour to hour, by tens of percent.  Printed before and after the
     sections, it says how fast the machine was while they ran, so two tables
     can be compared: scale each by its reference.
     """

@@ -1,6 +1,6 @@
 """Is the comfort problem binding?  Idle and full cooling on every July/August day.
 
-    python -m lbcx.data.check [override ...]
+    python -m lbcx.cli.check_data [override ...]
 
 Reports, for the occupied hours (comfort band 20-24.5 C), how hot the
 perimeter zones get with minimum cooling and how cold full cooling holds them.

@@ -1,6 +1,6 @@
 """The paper's tables and figures, rebuilt from the MLflow store alone.
 
-    python -m lbcx.reports [tables] [figures] [--store sqlite:///runs/mlflow.db] [--out runs/reports]
+    python -m lbcx.cli.reports [tables] [figures] [--store sqlite:///runs/mlflow.db] [--out runs/reports]
 
 Reads only finished runs (``mlflow.search_runs`` plus their artifacts), keeps
 the newest run per (program, controller, lookahead), one per (program,
@@ -30,19 +30,19 @@ from __future__ import annotations
 import argparse
 import logging
 from pathlib import Path
+from typing import Any
 
 import mlflow
 import numpy as np
 import pandas as pd
 
 from lbcx.paper import TEST_S, TRAIN_S
+from lbcx.plots import K_FREE, PROGRAMS, fig_hottest_day, fig_rel_error, save
 
 log = logging.getLogger(__name__)
 
-PROGRAMS = ("tou", "rtp", "pc")
 LEARNERS = ("dpc", "rlc", "mpccl")
 #: Controllers whose results do not depend on the lookahead K: a run of one fills its cell at any K.
-K_FREE = ("opt", "rbc", "replay", "constant")
 
 
 def paper_grid() -> dict[str, list[int]]:
@@ -167,133 +167,58 @@ def tables(runs: pd.DataFrame, out: Path) -> dict[str, pd.DataFrame]:
     return result
 
 
-#: Figure 7's controllers in a fixed order, so that each has the same colour, marker and line style in every panel.
-ORDER = (*K_FREE, "mpc", "mpcc", "mpccl", "dpc", "rlc")
-#: Markers and line styles of the K-dependent controllers: hollow markers of other shapes and shrinking sizes
-#: (nested where points coincide) and other dashes keep lines that coincide (MPC and MPC-C often do) in sight.
-MARKERS = ("o", "s", "^", "D", "v", "P")
-MARKER_SIZES = (11, 7, 9, 5, 8, 6)
-LINESTYLES = ("-", "--", "-.", ":", (0, (5, 1)), (0, (3, 1, 1, 1, 1, 1)))
-#: Line styles of the K-free controllers' levels (no marker).
-LEVELS = (":", "--", "-.", (0, (1, 3)))
-
-
-def _legend_below(ax, handles: list | None = None, labels: list[str] | None = None, ncol: int = 4) -> None:
-    """The axes' legend under its x label, so that it covers no data."""
-    if handles is None:
-        handles, labels = ax.get_legend_handles_labels()
-    if handles:
-        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=ncol, frameon=False)
-
-
-def fig_rel_error(rel: pd.DataFrame):
-    """Figure 7: relative error vs OPT against the lookahead, a panel per program.  K-dependent controllers
-    are lines, each with its own colour, marker and line style; K-free ones (OPT at 0, RBC, ...) horizontal
-    levels; every one named in the panel's legend."""
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(PROGRAMS), figsize=(14, 4.8))
-    for ax, prog in zip(axes, PROGRAMS, strict=True):
-        d = rel[rel["program"] == prog].dropna(subset=["rel_error_vs_opt"])
-        names = sorted(d["controller"].unique(), key=lambda c: (ORDER.index(c) if c in ORDER else len(ORDER), c))
-        n_free = n_k = 0
-        for c in names:
-            color = f"C{(ORDER.index(c) if c in ORDER else len(ORDER) + names.index(c)) % 10}"
-            rows = d[d["controller"] == c]
-            if c in K_FREE:
-                ax.axhline(float(rows["rel_error_vs_opt"].iloc[0]), color=color, ls=LEVELS[n_free % len(LEVELS)],
-                           lw=1.5, label=c)
-                n_free += 1
-            else:
-                rows = rows.sort_values("lookahead")
-                ax.plot(rows["lookahead"].astype(int).to_numpy(), rows["rel_error_vs_opt"].to_numpy(), color=color,
-                        marker=MARKERS[n_k % len(MARKERS)], ls=LINESTYLES[n_k % len(LINESTYLES)], mfc="none",
-                        ms=MARKER_SIZES[n_k % len(MARKER_SIZES)], mew=1.5, label=c)
-                n_k += 1
-        ks = sorted(int(k) for k in d["lookahead"].dropna().unique())
-        ax.set_xticks(ks)  # the lookaheads run (none: only K-free levels, whose x means nothing)
-        if not names:
-            ax.text(0.5, 0.5, "no runs", transform=ax.transAxes, ha="center", va="center", color="grey")
-        ax.set(title=prog.upper(), xlabel="lookahead K (5-min steps)", ylabel="relative error vs OPT")
-        _legend_below(ax)
-    return fig
-
-
-def fig_hottest_day(traj: pd.DataFrame, date: str, title: str):
-    """Figures 9-11: zone temperatures with the comfort band, controls (air flows, supply air temperature on
-    its own axis) and power (with the PC limit where there is one) over one day; each panel's legend, every
-    line in it, under the panel."""
-    import matplotlib.pyplot as plt
-    import seaborn as sns
-
-    day = traj[traj["date"] == date]
-    hour = day["step"].to_numpy() / 12.0
-    with sns.axes_style("whitegrid"):
-        fig, axes = plt.subplots(1, 3, figsize=(16, 5))
-    for z in range(1, 6):
-        axes[0].plot(hour, day[f"T_{z}"], label=f"T_{z}")
-    axes[0].fill_between(hour, day["band_lo"], day["band_hi"], color="green", alpha=0.1, label="comfort band")
-    axes[0].set(ylabel="zone temperature (C)", title="temperatures")
-    for z in range(1, 6):
-        axes[1].plot(hour, day[f"m_{z}"], label=f"m_{z}")
-    supply = axes[1].twinx()
-    supply.plot(hour, day["T_supply"], color="black", ls="--", label="T_supply")
-    supply.set_ylabel("supply air (C)")
-    supply.grid(False)
-    axes[1].set(ylabel="air flow (kg/s)", title="controls")
-    for col in ("p_chiller", "p_fan", "p_total"):
-        axes[2].plot(hour, day[col], label=col)
-    if "limit" in day:
-        axes[2].plot(hour, day["limit"], color="red", ls=":", label="limit")
-    axes[2].set(ylabel="power (kW)", title="power")
-    for ax in axes:
-        ax.set_xlabel("hour of day")
-    _legend_below(axes[0], ncol=3)
-    handles, labels = (a + b for a, b in zip(axes[1].get_legend_handles_labels(),
-                                             supply.get_legend_handles_labels(), strict=True))
-    _legend_below(axes[1], handles, labels, ncol=3)
-    _legend_below(axes[2], ncol=4)
-    fig.suptitle(title)
-    return fig
-
-
 def figures(runs: pd.DataFrame, out: Path) -> list[str]:
     """Every figure the runs allow; returns the file names written."""
     import matplotlib
 
     matplotlib.use("Agg")
+    out.mkdir(parents=True, exist_ok=True)
+    rel = table_rel_error(runs)
+    best = table_best(rel)
+    drawn = {"fig7_rel_error_vs_lookahead.png": fig_rel_error(rel), "fig8_best_of_kind.png": _fig_best(best),
+             "fig13_cost_vs_online_time.png": _fig_cost_vs_time(rel),
+             "fig5_6_learning_curves.png": _fig_learning_curves(runs), **_figs_hottest(rel, best),
+             "fig12_pc_daily_cost.png": _fig_pc_daily(rel)}
+    written = []
+    for name, fig in drawn.items():
+        if fig is not None:
+            save(fig, out / name)
+            written.append(name)
+    return written
+
+
+def _fig_best(best: pd.DataFrame):
+    """Figure 8: best of each kind."""
     import matplotlib.pyplot as plt
     import seaborn as sns
 
-    out.mkdir(parents=True, exist_ok=True)
-    written: list[str] = []
-    rel = table_rel_error(runs)
+    if not len(best):
+        return None
+    fig, ax = plt.subplots(figsize=(9, 4))
+    sns.barplot(data=best, x="program", y="rel_error_vs_opt", hue="controller", ax=ax)
+    ax.set(ylabel="relative error vs OPT (best lookahead)")
+    return fig
 
-    def save(fig: plt.Figure, name: str) -> None:
-        fig.tight_layout()
-        fig.savefig(out / name, dpi=110)
-        plt.close(fig)
-        written.append(name)
 
-    save(fig_rel_error(rel), "fig7_rel_error_vs_lookahead.png")
+def _fig_cost_vs_time(rel: pd.DataFrame):
+    """Figure 13: mean cost vs online time per day (TOU)."""
+    import matplotlib.pyplot as plt
+    import seaborn as sns
 
-    # Figure 8: best of each kind.
-    best = table_best(rel)
-    if len(best):
-        fig, ax = plt.subplots(figsize=(9, 4))
-        sns.barplot(data=best, x="program", y="rel_error_vs_opt", hue="controller", ax=ax)
-        ax.set(ylabel="relative error vs OPT (best lookahead)")
-        save(fig, "fig8_best_of_kind.png")
-
-    # Figure 13: mean cost vs online time per day (TOU).
     tou = rel[rel["program"] == "tou"].dropna(subset=["time_per_day_s"])
-    if len(tou):
-        fig, ax = plt.subplots(figsize=(7, 4.5))
-        sns.scatterplot(data=tou, x="time_per_day_s", y="cost_mean", hue="controller", style="controller", s=70, ax=ax)
-        ax.set(xscale="log", xlabel="online time per day (s)", ylabel="mean daily cost", title="TOU")
-        save(fig, "fig13_cost_vs_online_time.png")
+    if not len(tou):
+        return None
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    sns.scatterplot(data=tou, x="time_per_day_s", y="cost_mean", hue="controller", style="controller", s=70, ax=ax)
+    ax.set(xscale="log", xlabel="online time per day (s)", ylabel="mean daily cost", title="TOU")
+    return fig
 
-    # Figures 5-6: learning curves of the learners vs episodes and vs wall time.
+
+def _fig_learning_curves(runs: pd.DataFrame):
+    """Figures 5-6: learning curves of the learners vs episodes and vs wall time."""
+    import matplotlib.pyplot as plt
+    import seaborn as sns
+
     client = mlflow.MlflowClient()
     curves = []
     for _, r in runs[runs["controller"].isin(LEARNERS)].iterrows():
@@ -301,20 +226,24 @@ def figures(runs: pd.DataFrame, out: Path) -> list[str]:
         wall = {m.step: m.value for m in client.get_metric_history(r["run_id"], "train/wall_s")}
         curves += [{"controller": r["controller"], "program": r["program"], "lookahead": r["lookahead"],
                     "episodes": m.step, "wall_s": wall.get(m.step, np.nan), "cost": m.value} for m in cost]
-    if curves:
-        c = pd.DataFrame(curves)
-        fig, axes = plt.subplots(2, len(PROGRAMS), figsize=(14, 7))
-        for j, prog in enumerate(PROGRAMS):
-            d = c[c["program"] == prog]
-            for i, x in enumerate(("episodes", "wall_s")):
-                ax = axes[i, j]
-                if len(d):
-                    sns.lineplot(data=d, x=x, y="cost", hue="controller", errorbar=("pi", 100), marker="o", ax=ax)
-                    ax.set(xscale="log", yscale="log")
-                ax.set(title=f"{prog.upper()}: training cost vs {x}", xlabel=x, ylabel="mean daily cost")
-        save(fig, "fig5_6_learning_curves.png")
+    if not curves:
+        return None
+    c = pd.DataFrame(curves)
+    fig, axes = plt.subplots(2, len(PROGRAMS), figsize=(14, 7))
+    for j, prog in enumerate(PROGRAMS):
+        d = c[c["program"] == prog]
+        for i, x in enumerate(("episodes", "wall_s")):
+            ax = axes[i, j]
+            if len(d):
+                sns.lineplot(data=d, x=x, y="cost", hue="controller", errorbar=("pi", 100), marker="o", ax=ax)
+                ax.set(xscale="log", yscale="log")
+            ax.set(title=f"{prog.upper()}: training cost vs {x}", xlabel=x, ylabel="mean daily cost")
+    return fig
 
-    # Figures 9-11: hottest test day, OPT beside the best controller.
+
+def _figs_hottest(rel: pd.DataFrame, best: pd.DataFrame) -> dict[str, Any]:
+    """Figures 9-11: the hottest test day, OPT beside the best controller, per program."""
+    out = {}
     for prog in PROGRAMS:
         b = best[best["program"] == prog]
         pair = [("opt", rel[(rel["program"] == prog) & (rel["controller"] == "opt")])]
@@ -333,13 +262,18 @@ def figures(runs: pd.DataFrame, out: Path) -> list[str]:
                 continue
             hottest = daily.loc[daily["mean_T_oa"].idxmax(), "date"]
             cost = float(daily.set_index("date").loc[hottest, "cost"])
-            save(fig_hottest_day(traj, hottest, f"{prog.upper()} {who} on the hottest test day {hottest} "
-                                                f"(cost {cost:.1f})"), f"fig9_11_hottest_{prog}_{who}.png")
+            out[f"fig9_11_hottest_{prog}_{who}.png"] = fig_hottest_day(
+                traj, hottest, f"{prog.upper()} {who} on the hottest test day {hottest} (cost {cost:.1f})")
+    return out
 
-    # Figure 12: PC daily cost per controller with the daily mean outdoor temperature.
-    pc = rel[rel["program"] == "pc"]
+
+def _fig_pc_daily(rel: pd.DataFrame):
+    """Figure 12: PC daily cost per controller with the daily mean outdoor temperature."""
+    import matplotlib.pyplot as plt
+    import seaborn as sns
+
     days = []
-    for _, r in pc.iterrows():
+    for _, r in rel[rel["program"] == "pc"].iterrows():
         try:
             daily = pd.read_csv(mlflow.artifacts.download_artifacts(run_id=r["run_id"], artifact_path="daily.csv"))
         except Exception:
@@ -347,13 +281,12 @@ def figures(runs: pd.DataFrame, out: Path) -> list[str]:
         k_free = r["controller"] in K_FREE
         daily["controller"] = r["controller"] if k_free else f"{r['controller']}-{r['lookahead']}"
         days.append(daily)
-    if days:
-        d = pd.concat(days)
-        fig, ax = plt.subplots(figsize=(9, 4.5))
-        sns.scatterplot(data=d, x="mean_T_oa", y="cost", hue="controller", ax=ax)
-        ax.set(xlabel="daily mean outdoor temperature (C)", ylabel="daily cost", title="PC, test days")
-        save(fig, "fig12_pc_daily_cost.png")
-    return written
+    if not days:
+        return None
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    sns.scatterplot(data=pd.concat(days), x="mean_T_oa", y="cost", hue="controller", ax=ax)
+    ax.set(xlabel="daily mean outdoor temperature (C)", ylabel="daily cost", title="PC, test days")
+    return fig
 
 
 CONTEXT = {

@@ -1,6 +1,6 @@
 """Grid-search the RBC schedule of each program on the training days.
 
-    python -m lbcx.tune_rbc [program ...] [--out runs/rbc_search] [override ...]
+    python -m lbcx.cli.tune_rbc [program ...] [--out runs/rbc_search] [override ...]
 
 Prints the chosen schedules as YAML for ``conf/controller/rbc.yaml`` and
 writes each program's full grid table to ``<out>/<program>.csv``.

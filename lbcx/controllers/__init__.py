@@ -1,5 +1,1 @@
-"""Controllers, one per file, all behind :class:`~lbcx.controllers.base.Controller`."""
-
-from lbcx.controllers.base import Controller, Learner
-
-__all__ = ["Controller", "Learner"]
+"""Controllers, one per file, each behind the interface of :class:`lbcx.scenario.Controller`."""

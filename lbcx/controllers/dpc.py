@@ -131,8 +131,8 @@ class DPC(PolicyLearner):
 
     trainer_defaults: ClassVar[dict[str, Any]] = TRAINER_DEFAULTS
 
-    #: ``mid``: start at the middle of the box; ``min_power``: output bias near minimum power
-    #: (starts cheaper, ended 0.6% worse on TOU K=3 after 70 epochs).
+    #: ``mid`` (default): start at the middle of the box; ``min_power``: output bias near minimum
+    #: power (cheaper first epochs, not a lower final cost).
     init: str = "mid"
     device: str = "cpu"
     name: str = "dpc"

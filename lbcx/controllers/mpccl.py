@@ -16,11 +16,11 @@ linearisation point, which moves with the trajectory -- into ``theta``.
 after each, at a random offset per batch: three times more updates per solve,
 at the price of gradients that stop at chunk boundaries (``tbptt: null`` is
 eq. 11 exactly, one update per batch of whole days).  Chunks must span the
-pre-cooling and the peak hours it pays off in: 1 h and 4 h chunks did not
-learn.  The layer's derivative is diffcp's ``lpgd`` mode (two tilted
-re-solves per call; see :meth:`MPCCL.derivative_args`): its ``lsqr`` default
-disagreed with finite differences by up to 3x on this problem, and ``dense``
-(exact too) costs 25x more.
+pre-cooling and the peak hours it pays off in; shorter chunks cut that link
+and do not learn.  The layer's derivative is diffcp's ``lpgd`` mode (two
+tilted re-solves per call; see :meth:`MPCCL.derivative_args`): its ``lsqr``
+default is inaccurate on this problem, and ``dense`` (exact too) costs far
+more.
 
 At test time the learned ``theta`` goes into the plain cvxpy problem of
 MPC-C (the fast path), which is the same problem.
@@ -40,9 +40,10 @@ from lbcx import training
 from lbcx.building import physics as phy
 from lbcx.building.backends import get_ops
 from lbcx.building.physics import N_ZONES
-from lbcx.controllers.mpcc import MPCC, build_convex_problem, solve_convex, sparse_values
-from lbcx.controllers.receding import Plan, Window, padded, window
+from lbcx.controllers.mpcc import MPCC
 from lbcx.scenario import Scenario
+from lbcx.solvers.convex import build_convex_problem, solve_convex, sparse_values
+from lbcx.solvers.horizon import Plan, Window, padded, window
 
 log = logging.getLogger(__name__)
 
@@ -181,10 +182,9 @@ class MPCCL(MPCC):
         """diffcp's derivative settings (only applied, and only accepted, when a gradient is taken).
 
         ``lpgd`` (default) differentiates by two extra solves of the problem with its
-        objective tilted by ``+-tau`` times the incoming gradient: 25x cheaper per layer
-        call than ``dense``, which factors a dense matrix of the whole KKT system (K=12,
-        8 days: 0.05 + 0.08 s against 1.43 + 1.59 s forward + backward), and it agrees
-        with finite differences as well (1 hour, K=6: within 0.1%).
+        objective tilted by ``+-tau`` times the incoming gradient: far cheaper per layer
+        call than ``dense``, which factors a dense matrix of the whole KKT system, and it
+        agrees with finite differences as well.
         """
         mode = str(self.cfg["derivative"])
         if not mode.startswith("lpgd"):

@@ -52,23 +52,20 @@ TRAINER_DEFAULTS: dict[str, Any] = {
     # Stabilisers of continuous-control PPO (CleanRL's): the gradient's global norm clipped at
     # grad_clip (null: RLlib's default, none), and one learned log std per action (free_log_std;
     # false: RLlib's default, a log std output by the policy network per state).  use_kl_loss: PPO's
-    # adaptive KL penalty on top of the clipped objective (RLlib's default, kept).  TOU K=3, lr 3e-4,
-    # 1 x 8, this 2-core machine: with grad_clip 0.5 and free_log_std, +58.5% / +14.8% / +10.4% vs
-    # OPT after 15 / 30 / 60 min (best validated +7.6% at 60); without, +104% / +91% / +88%.
+    # adaptive KL penalty on top of the clipped objective (RLlib's default).  With grad_clip 0.5
+    # and free_log_std PPO comes far closer to OPT in the same training time than without them.
     "grad_clip": 0.5, "use_kl_loss": True, "free_log_std": True,
     # The Gaussian policy's initial log standard deviation in the [-1, 1] action space (null:
-    # RLlib's, about 0: std 1, so the first episodes act almost at random across the whole box).
-    # -1 learned much slower (TOU K=3, 1 x 8, lr 3e-4, before the stabilisers: +213% vs OPT after
-    # 10 min against +51%).
+    # RLlib's, about 0: std 1, so the first episodes act almost at random across the whole box;
+    # a smaller start such as -1 learns more slowly).
     "init_log_std": None,
     # PPO learns from reward_scale * (-stage cost): O(1) returns suit its value loss (clipped at
     # vf_clip_param); a day's raw cost is O(1000).  Curves are logged in cost units.
     "reward_scale": 0.01,
     # scale-out: num_env_runners remote samplers (0: sample in the driver), num_envs_per_env_runner
     # environments each, stepped as one gymnasium vector env (RLlib's per-step overhead, which
-    # dwarfs the environment's own 7,000-11,000 steps/s, is paid once per vector step).  TOU K=3,
-    # this 2-core machine, end to end: 1 x 8 about 930-1,060 env steps/s (stabilisers on), 1 x 1
-    # about 400-600 (6.9 s per 4032-step iteration; +24.8% vs OPT after 60 min, before the stabilisers).
+    # dwarfs the environment's own step, is paid once per vector step): 1 x 8 samples about twice
+    # as many steps per second as 1 x 1.
     "num_env_runners": 1, "num_envs_per_env_runner": 8, "ray_address": None, "num_cpus": None,
     # tracking
     "val_every": 5, "checkpoint_every": 5, "resume_from": None,

@@ -3,13 +3,12 @@
 CasADi evaluates an ``SX`` function on its virtual machine, one instruction at
 a time.  MPC's FATROP calls its NLP's functions (objective, constraints,
 gradient, Jacobian, Lagrangian Hessian) several times per iteration, tens of
-thousands of times a day; the same functions generated as C and compiled cut
-MPC's time per day by 14-16% (PC, 3 August days, compiled and uncompiled runs
-interleaved: K=12 0.91 -> 0.78 s, K=48 3.22 -> 2.71 s), with bit-identical plans.
+thousands of times a day; the same functions generated as C and compiled
+take less of MPC's time per day, with bit-identical plans.
 
-Compiling a K=48 problem takes about 14 s (``-O1``; ``-O2`` compiles twice as
-long for no measurable gain), so the shared library is kept in the project's
-cache (:func:`lbcx.data.fetch.cache_dir` ``/compiled``) under a name that hashes
+Compiling a K=48 problem takes about 14 s (:data:`FLAGS`), so the shared
+library is kept in the project's cache (:func:`lbcx.data.fetch.cache_dir`
+``/compiled``) under a name that hashes
 the generated source, the compiler and its flags: a changed model, horizon or
 option compiles anew, everything else loads in milliseconds.  The library is
 written under a temporary name and renamed into place, so parallel runs
@@ -34,7 +33,7 @@ import casadi as ca
 
 log = logging.getLogger(__name__)
 
-#: Compiler flags: -O1 compiles in half the time of -O2 and ran as fast (MPC, PC, K=12 and 48).
+#: Compiler flags: -O1 compiles in half the time of -O2, and its code runs as fast.
 FLAGS: tuple[str, ...] = ("-O1", "-fPIC", "-shared")
 
 

@@ -1,0 +1,116 @@
+"""Figures drawn from run results, shared by the runs' own artifacts and the reports.
+
+``fig_hottest_day`` draws one day of a run's trajectories (each run's
+``hottest_day.png``, the reports' Figures 9-11); ``fig_rel_error`` the
+relative error against the lookahead (Figure 7).  Each returns a matplotlib
+figure; :func:`save` writes and closes it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+PROGRAMS = ("tou", "rtp", "pc")
+#: Controllers that do not look ahead: one cell per setting, a level in Figure 7.
+K_FREE = ("opt", "rbc", "replay", "constant")
+
+
+def save(fig, path: Path) -> None:
+    """Write a figure (Agg, 110 dpi) and close it."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+#: Figure 7's controllers in a fixed order, so that each has the same colour, marker and line style in every panel.
+ORDER = (*K_FREE, "mpc", "mpcc", "mpccl", "dpc", "rlc")
+#: Markers and line styles of the K-dependent controllers: hollow markers of other shapes and shrinking sizes
+#: (nested where points coincide) and other dashes keep lines that coincide (MPC and MPC-C often do) in sight.
+MARKERS = ("o", "s", "^", "D", "v", "P")
+MARKER_SIZES = (11, 7, 9, 5, 8, 6)
+LINESTYLES = ("-", "--", "-.", ":", (0, (5, 1)), (0, (3, 1, 1, 1, 1, 1)))
+#: Line styles of the K-free controllers' levels (no marker).
+LEVELS = (":", "--", "-.", (0, (1, 3)))
+
+
+def legend_below(ax, handles: list | None = None, labels: list[str] | None = None, ncol: int = 4) -> None:
+    """The axes' legend under its x label, so that it covers no data."""
+    if handles is None:
+        handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=ncol, frameon=False)
+
+
+def fig_rel_error(rel: pd.DataFrame):
+    """Figure 7: relative error vs OPT against the lookahead, a panel per program.  K-dependent controllers
+    are lines, each with its own colour, marker and line style; K-free ones (OPT at 0, RBC, ...) horizontal
+    levels; every one named in the panel's legend."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(PROGRAMS), figsize=(14, 4.8))
+    for ax, prog in zip(axes, PROGRAMS, strict=True):
+        d = rel[rel["program"] == prog].dropna(subset=["rel_error_vs_opt"])
+        names = sorted(d["controller"].unique(), key=lambda c: (ORDER.index(c) if c in ORDER else len(ORDER), c))
+        n_free = n_k = 0
+        for c in names:
+            color = f"C{(ORDER.index(c) if c in ORDER else len(ORDER) + names.index(c)) % 10}"
+            rows = d[d["controller"] == c]
+            if c in K_FREE:
+                ax.axhline(float(rows["rel_error_vs_opt"].iloc[0]), color=color, ls=LEVELS[n_free % len(LEVELS)],
+                           lw=1.5, label=c)
+                n_free += 1
+            else:
+                rows = rows.sort_values("lookahead")
+                ax.plot(rows["lookahead"].astype(int).to_numpy(), rows["rel_error_vs_opt"].to_numpy(), color=color,
+                        marker=MARKERS[n_k % len(MARKERS)], ls=LINESTYLES[n_k % len(LINESTYLES)], mfc="none",
+                        ms=MARKER_SIZES[n_k % len(MARKER_SIZES)], mew=1.5, label=c)
+                n_k += 1
+        ks = sorted(int(k) for k in d["lookahead"].dropna().unique())
+        ax.set_xticks(ks)  # the lookaheads run (none: only K-free levels, whose x means nothing)
+        if not names:
+            ax.text(0.5, 0.5, "no runs", transform=ax.transAxes, ha="center", va="center", color="grey")
+        ax.set(title=prog.upper(), xlabel="lookahead K (5-min steps)", ylabel="relative error vs OPT")
+        legend_below(ax)
+    return fig
+
+
+def fig_hottest_day(traj: pd.DataFrame, date: str, title: str):
+    """Figures 9-11: zone temperatures with the comfort band, controls (air flows, supply air temperature on
+    its own axis) and power (with the PC limit where there is one) over one day; each panel's legend, every
+    line in it, under the panel."""
+    import matplotlib.pyplot as plt
+    import seaborn as sns
+
+    day = traj[traj["date"] == date]
+    hour = day["step"].to_numpy() / 12.0
+    with sns.axes_style("whitegrid"):
+        fig, axes = plt.subplots(1, 3, figsize=(16, 5))
+    for z in range(1, 6):
+        axes[0].plot(hour, day[f"T_{z}"], label=f"T_{z}")
+    axes[0].fill_between(hour, day["band_lo"], day["band_hi"], color="green", alpha=0.1, label="comfort band")
+    axes[0].set(ylabel="zone temperature (C)", title="temperatures")
+    for z in range(1, 6):
+        axes[1].plot(hour, day[f"m_{z}"], label=f"m_{z}")
+    supply = axes[1].twinx()
+    supply.plot(hour, day["T_supply"], color="black", ls="--", label="T_supply")
+    supply.set_ylabel("supply air (C)")
+    supply.grid(False)
+    axes[1].set(ylabel="air flow (kg/s)", title="controls")
+    for col in ("p_chiller", "p_fan", "p_total"):
+        axes[2].plot(hour, day[col], label=col)
+    if "limit" in day:
+        axes[2].plot(hour, day["limit"], color="red", ls=":", label="limit")
+    axes[2].set(ylabel="power (kW)", title="power")
+    for ax in axes:
+        ax.set_xlabel("hour of day")
+    legend_below(axes[0], ncol=3)
+    handles, labels = (a + b for a, b in zip(axes[1].get_legend_handles_labels(),
+                                             supply.get_legend_handles_labels(), strict=True))
+    legend_below(axes[1], handles, labels, ncol=3)
+    legend_below(axes[2], ncol=4)
+    fig.suptitle(title)
+    return fig
