@@ -10,7 +10,7 @@ band_width: 0.5
 trainer: ${trainer}
 progress: ${progress}
 schedules:
-  # make rbc-search, training cost means: tou 965.06, rtp 1078.68, pc 6205.67 (best of 330 each).
+  # The best of make rbc-search's 330 schedules per program (lowest mean cost on the training days).
   tou: {setpoints: [["00:00", 27.5], ["06:00", 20.5], ["12:00", 24.0], ["18:00", 27.5]], p_flow: 0.5, p_temp: 1.0}
   rtp: {setpoints: [["00:00", 27.5], ["06:00", 23.5], ["12:00", 24.0], ["18:00", 27.5]], p_flow: 0.25, p_temp: 1.0}
   pc: {setpoints: [["00:00", 27.5], ["06:00", 21.5], ["12:30", 24.0], ["18:00", 27.5]], p_flow: 0.25, p_temp: 1.0}

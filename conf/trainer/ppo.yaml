@@ -22,18 +22,17 @@ reward_scale: 0.01
 # Stabilisers of continuous-control PPO (CleanRL's): the gradient's global norm clipped at
 # grad_clip (null: none, RLlib's default) and one learned log std per action (free_log_std; false:
 # the policy network outputs it per state, RLlib's default).  use_kl_loss: PPO's adaptive KL penalty
-# beside the clipped objective (RLlib's default).  TOU K=3, lr 3e-4, 1 x 8, 2-core machine: with
-# these two, +58.5% / +14.8% / +10.4% vs OPT after 15 / 30 / 60 min (best validated +7.6%);
-# without, +104% / +91% / +88%.
+# beside the clipped objective (RLlib's default).  With grad_clip and free_log_std PPO comes far
+# closer to OPT in the same training time than without them.
 grad_clip: 0.5
 use_kl_loss: true
 free_log_std: true
 # The Gaussian policy's initial log std in the [-1, 1] action space (null: RLlib's, std about 1;
-# -1 learned much slower before the stabilisers: +213% vs OPT after 10 min against +51%).
+# a smaller start such as -1 learns more slowly).
 init_log_std: null
 # Sampling: 0 runners samples in the driver; N remote runners with M environments each, stepped as
-# one gymnasium vector env (RLlib's per-step overhead is paid once per vector step).  TOU K=3,
-# 2-core machine: 1 runner x 8 envs about 930-1,060 env steps/s end to end, 1 x 1 about 400-600.
+# one gymnasium vector env (RLlib's per-step overhead is paid once per vector step): 1 runner x 8
+# envs samples about twice as many steps per second as 1 x 1.
 num_env_runners: 1
 num_envs_per_env_runner: 8
 # null: start Ray locally (num_cpus: null = all); "auto" or "ray://host:10001" attaches to a cluster.
