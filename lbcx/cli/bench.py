@@ -163,7 +163,7 @@ def bench_mpc(programs: list[str], days: int, lookaheads: list[int],
     return rows
 
 
-#: The DPC benchmark's training settings, with :func:`bench_dpc`'s 70 epochs (the best of a few:
+#: The DPC benchmark's training settings, beside :func:`bench_dpc`'s 70 epochs (their choice:
 #: docs/decisions.md).
 DPC_BENCH = ("trainer.lr=2e-3", "trainer.batch_days=8")
 
@@ -294,7 +294,7 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8) -> 
     return rows
 
 
-#: The RLC benchmark's PPO settings: lr 3e-4 (the best of the rates tried, docs/decisions.md) with
+#: The RLC benchmark's PPO settings: lr 3e-4 (its choice: docs/decisions.md) with
 #: the trainer's other defaults (1 env runner x 8 environments, grad_clip 0.5, free_log_std).
 RLC_BENCH = ("trainer.lr=3e-4",)
 

@@ -194,9 +194,9 @@ def build_convex_problem(building: Building, K: int, has_limit: bool, nu: float,
 #: (on by Clarabel's default) off: here it costs much of Clarabel's time and changes neither
 #: the iterations nor the optimum.  Presolve off: less time, same iterations and costs.  Presolve
 #: off and structural zeros kept are also what in-place data updates need.  Tolerances (gap and
-#: feasibility) 1e-7 instead of Clarabel's 1e-8: one iteration less per solve, and the closed loop
-#: is not more exact at 1e-8 (a day's cost moves only where its plan flips between near-equal
-#: optima, and then either way with the tolerance).
+#: feasibility) 1e-7, looser than Clarabel's 1e-8: the closed loop is no more exact at 1e-8 (a
+#: day's cost moves only where its plan flips between near-equal optima, and then either way with
+#: the tolerance), and each solve takes fewer iterations (docs/decisions.md).
 CLARABEL_DEFAULTS: dict[str, Any] = {"iterative_refinement_enable": False, "presolve_enable": False,
                                      "input_sparse_dropzeros": False,
                                      "tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7}
