@@ -36,7 +36,7 @@ from lbcx.building.physics import N_ACTIONS, Building
 from lbcx.data import GainsModel, Inputs, load_inputs, select_days
 from lbcx.data.series import STEPS_PER_DAY
 from lbcx.metrics import daily_kpis, solver_metrics
-from lbcx.plots import fig_hottest_day, save
+from lbcx.plots import fig_hottest_day, headless, save
 from lbcx.programs import Program
 from lbcx.scenario import Scenario, make_scenario
 from lbcx.simulate import Rollout, simulate
@@ -367,6 +367,7 @@ def fit(exp: Experiment, controller: Any) -> float:
 def log_results(job: Job, controller: Any, rollout: Rollout, daily: pd.DataFrame, means: dict[str, float],
                 rel: float, train_s: float) -> None:
     """Metrics, the daily table, every step's trajectory, the hottest test day's figure, solver stats."""
+    headless()
     stats = getattr(controller, "stats", None)
     tracking.log_metrics({**{tracking.kpi_metric(k): v for k, v in means.items()},
                           "test/rel_error_vs_opt": rel, "train/time_s": train_s,

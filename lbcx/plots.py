@@ -17,6 +17,13 @@ PROGRAMS = ("tou", "rtp", "pc")
 K_FREE = ("opt", "rbc", "replay", "constant")
 
 
+def headless() -> None:
+    """Draw off-screen (Agg), before any figure exists: runs and reports write files, never open windows."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+
+
 def save(fig, path: Path) -> None:
     """Write a figure (Agg, 110 dpi) and close it."""
     import matplotlib.pyplot as plt

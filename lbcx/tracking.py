@@ -211,10 +211,8 @@ def interrupted_with_checkpoint(prev: pd.DataFrame, controller_cfg: DictConfig) 
     if not len(prev) or not isinstance(trainer, DictConfig) or "resume_from" not in trainer or trainer.resume_from:
         return None
     for _, r in prev.iterrows():
-        if r["status"] in ("FAILED", "KILLED", "RUNNING"):
-            arts = {a.path for a in mlflow.MlflowClient().list_artifacts(r["run_id"], "checkpoints")}
-            if any(p.startswith("checkpoints/last") for p in arts):
-                return str(r["run_id"])
+        if r["status"] in ("FAILED", "KILLED", "RUNNING") and has_checkpoint(r["run_id"], "checkpoints/last"):
+            return str(r["run_id"])
     return None
 
 

@@ -37,7 +37,7 @@ import numpy as np
 import pandas as pd
 
 from lbcx.paper import TEST_S, TRAIN_S
-from lbcx.plots import K_FREE, PROGRAMS, fig_hottest_day, fig_rel_error, save
+from lbcx.plots import K_FREE, PROGRAMS, fig_hottest_day, fig_rel_error, headless, save
 
 log = logging.getLogger(__name__)
 
@@ -169,9 +169,7 @@ def tables(runs: pd.DataFrame, out: Path) -> dict[str, pd.DataFrame]:
 
 def figures(runs: pd.DataFrame, out: Path) -> list[str]:
     """Every figure the runs allow; returns the file names written."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+    headless()
     out.mkdir(parents=True, exist_ok=True)
     rel = table_rel_error(runs)
     best = table_best(rel)

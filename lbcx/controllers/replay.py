@@ -66,6 +66,11 @@ def load_schedule(path: str | Path) -> pd.DataFrame:
     return df.set_index(["date", "step"]).sort_index()
 
 
+def day_steps(scenario: Scenario) -> np.ndarray:
+    """The schedule's ``step`` (0..287, 5 minutes from midnight) of each of the scenario's steps."""
+    return np.asarray((scenario.times.hour * 60 + scenario.times.minute) // 5)
+
+
 def _clock(step: int) -> str:
     return f"{step * 5 // 60:02d}:{step * 5 % 60:02d}"
 
@@ -109,12 +114,9 @@ class Replay:
                         f"outside the action box {b.lb[j]:g}..{b.ub[j]:g} {UNITS[col]}; {int(out.sum())} of {out.size} "
                         "values outside (controller.allow_clip=true lets the plant clip them)")
 
-    def _steps(self, scenario: Scenario) -> np.ndarray:
-        return np.asarray((scenario.times.hour * 60 + scenario.times.minute) // 5)
-
     def validate(self, scenario: Scenario) -> None:
         """Raise a DataError unless the schedule has an action for every (day, step) of ``scenario``."""
-        steps = self._steps(scenario)
+        steps = day_steps(scenario)
         for day in scenario.days:
             key = day.strftime("%Y-%m-%d")
             missing = pd.MultiIndex.from_product([[key], steps]).difference(self.schedule.index)
@@ -125,7 +127,7 @@ class Replay:
 
     def reset(self, scenario: Scenario) -> None:
         self.validate(scenario)
-        steps = self._steps(scenario)
+        steps = day_steps(scenario)
         plan = np.empty((scenario.n_days, scenario.n_steps, len(ACTION_NAMES)))
         for d, day in enumerate(scenario.days):
             idx = pd.MultiIndex.from_product([[day.strftime("%Y-%m-%d")], steps])
@@ -144,7 +146,7 @@ def write_schedule(path: str | Path, scenario: Scenario, u: np.ndarray) -> None:
     17 significant digits, so that the CSV holds the very floats: replaying it gives the same
     actions, states and costs to the bit (with 10 digits a replayed step cost moved by 1e-7).
     """
-    steps = np.asarray((scenario.times.hour * 60 + scenario.times.minute) // 5)
+    steps = day_steps(scenario)
     B, N, _ = u.shape
     df = pd.DataFrame(u.reshape(B * N, -1), columns=list(ACTION_NAMES))
     df.insert(0, "step", np.tile(steps, B))
