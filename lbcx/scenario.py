@@ -33,7 +33,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 import pandas as pd
 
-from lbcx.building.physics import Building, temps
+from lbcx.building.physics import Building, Stage, Weights, temps
 from lbcx.data import Inputs
 from lbcx.data.series import STEPS_PER_DAY, stack_days
 from lbcx.programs import Program
@@ -76,7 +76,7 @@ class Scenario:
     price: np.ndarray  # [B, N] charged
     price_forecast: np.ndarray  # [B, N] seen by controllers
     limit: np.ndarray | None  # [B, N]
-    nu: float
+    weights: Weights  # comfort mu (the building's) and PC nu (the program's)
     band_lo: np.ndarray  # [N]
     band_hi: np.ndarray  # [N]
     T0: np.ndarray  # [B, 5]
@@ -89,6 +89,11 @@ class Scenario:
     @property
     def n_steps(self) -> int:
         return self.w.shape[1]
+
+    @property
+    def stages(self) -> Stage:
+        """The charged price, band, limit and weights of every step: what the plant's cost needs."""
+        return Stage(self.price, self.band_lo, self.band_hi, self.weights, self.limit)
 
     @cached_property
     def hours(self) -> np.ndarray:
@@ -147,7 +152,8 @@ def make_scenario(
     t0 = np.asarray(inputs.building.T_init if T0 is None else T0, dtype=float)
     return Scenario(
         program=program.name, days=days, times=pd.DatetimeIndex(days[0] + offsets),
-        w=w, price=prof.price, price_forecast=prof.price_forecast, limit=prof.limit, nu=prof.nu,
+        w=w, price=prof.price, price_forecast=prof.price_forecast, limit=prof.limit,
+        weights=Weights(mu=float(inputs.building.comfort_penalty), nu=prof.nu),
         band_lo=inputs.band_lo[sl].copy(), band_hi=inputs.band_hi[sl].copy(),
         T0=np.broadcast_to(t0, (len(days), 5)).copy(), event=tuple(program.event),
     )

@@ -17,11 +17,9 @@ from joblib import Parallel, delayed, parallel_config
 from tqdm.auto import tqdm
 
 from lbcx.building import physics as phy
-from lbcx.building.physics import ACTION_NAMES, N_ACTIONS, Building
+from lbcx.building.physics import ACTION_NAMES, COST_TERMS, N_ACTIONS, Building
 from lbcx.scenario import Controller, Scenario
 from lbcx.threads import per_worker
-
-COST_TERMS = ("energy_cost", "comfort_cost", "pc_cost", "cost")
 
 
 @dataclass
@@ -147,6 +145,7 @@ def _simulate(controller: Controller, scenario: Scenario, building: Building, lo
     u = np.empty((B, N, N_ACTIONS))
     u_prev = np.broadcast_to(building.u_min_power if u_init is None else u_init, (B, N_ACTIONS)).copy()
     rec = {k: np.zeros((B, N)) for k in ("p_chiller", "p_fan", "p_total", *COST_TERMS)}
+    stages = scenario.stages
 
     tic = time.perf_counter()
     controller.reset(scenario)
@@ -160,17 +159,9 @@ def _simulate(controller: Controller, scenario: Scenario, building: Building, lo
         action = controller.act(obs)
         ctrl_time += time.perf_counter() - tic
         ut = clip_actions(building, action, B)
-        w_t = scenario.w[:, t]
-        p_ch, p_fan, p_tot = phy.power(building, ut, w_t)
-        limit = None if scenario.limit is None else scenario.limit[:, t]
-        terms = phy.cost_terms(building, x[:, t], ut, w_t, scenario.price[:, t],
-                               scenario.band_lo[t], scenario.band_hi[t], limit, scenario.nu,
-                               p_total=p_tot)
-        rec["p_chiller"][:, t], rec["p_fan"][:, t], rec["p_total"][:, t] = p_ch, p_fan, p_tot
-        for k in COST_TERMS:
-            if k in terms:
-                rec[k][:, t] = terms[k]
+        x[:, t + 1], terms = phy.plant_step(building, x[:, t], ut, scenario.w[:, t], stages.at(t))
+        for k, v in terms.items():
+            rec[k][:, t] = v
         u[:, t] = ut
-        x[:, t + 1] = phy.step(building, x[:, t], ut, w_t)
         u_prev = ut
     return Rollout(scenario=scenario, x=x, T=phy.temps(building, x), u=u, controller_time_s=ctrl_time, **rec)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import casadi as ca
 import numpy as np
 import pytest
@@ -15,6 +13,8 @@ from lbcx.building import physics as phy
 X = np.array([0.5, -1.0, 1.5, -0.2, 0.3])
 U = np.array([0.5, 1.0, 1.5, 2.0, 2.5, 13.0])
 W = np.array([30.0, 1.0, 2.0, 3.0, 4.0, 5.0])
+#: The paper's weights: comfort mu = 10, PC nu = 10.
+PAPER = phy.Weights(mu=10.0, nu=10.0)
 
 
 def test_model_matches_source_md(model, building):
@@ -57,24 +57,24 @@ def test_power_and_cost_by_hand(building):
     # Stage cost: T = X + 25.604 = [26.104, 24.604, 27.104, 25.404, 25.904] against band [20, 24.5].
     T = X + 25.604
     over = np.maximum(T - 24.5, 0)
-    terms = phy.cost_terms(building, X, U, W, price=10.0, lo=20.0, hi=24.5, limit=15.0, nu=10.0)
+    terms = phy.cost_terms(building, X, U, W, phy.Stage(10.0, 20.0, 24.5, PAPER, limit=15.0))
     assert terms["energy_cost"] == pytest.approx(10.0 * p / 12)
     assert terms["comfort_cost"] == pytest.approx(10.0 * (over**2).sum())
     assert terms["pc_cost"] == pytest.approx(10.0 * (p - 15.0) ** 2)
     assert terms["cost"] == pytest.approx(terms["energy_cost"] + terms["comfort_cost"] + terms["pc_cost"])
     # Below the band counts too; inside the band costs nothing.
-    lo_terms = phy.cost_terms(building, X, U, W, price=1.0, lo=26.5, hi=28.0)
+    lo_terms = phy.cost_terms(building, X, U, W, phy.Stage(1.0, 26.5, 28.0, PAPER))
     assert lo_terms["comfort_cost"] == pytest.approx(10.0 * (np.maximum(26.5 - T, 0) ** 2).sum())
-    assert phy.cost_terms(building, X, U, W, 1.0, 16.0, 28.0)["comfort_cost"] == 0.0
+    assert phy.cost_terms(building, X, U, W, phy.Stage(1.0, 16.0, 28.0, PAPER))["comfort_cost"] == 0.0
     assert "pc_cost" not in lo_terms
     # The PC weight nu and the comfort weight mu are separate numbers (both 10 in the paper).
-    b7 = replace(building, comfort_penalty=7.0)
-    t = phy.cost_terms(b7, X, U, W, price=10.0, lo=20.0, hi=24.5, limit=15.0, nu=3.0)
+    w73 = phy.Weights(mu=7.0, nu=3.0)
+    t = phy.cost_terms(building, X, U, W, phy.Stage(10.0, 20.0, 24.5, w73, limit=15.0))
     assert t["energy_cost"] == pytest.approx(10.0 * 50.59275 / 12, abs=1e-12)
     assert t["comfort_cost"] == pytest.approx(7.0 * (over**2).sum(), rel=1e-12)
     assert t["pc_cost"] == pytest.approx(3.0 * (50.59275 - 15.0) ** 2, rel=1e-12)
     # Under the limit the penalty is 0 (one-sided; the power never drops below the fan's k2 > 0).
-    assert phy.cost_terms(b7, X, U, W, price=10.0, lo=20.0, hi=24.5, limit=60.0, nu=3.0)["pc_cost"] == 0.0
+    assert phy.cost_terms(building, X, U, W, phy.Stage(10.0, 20.0, 24.5, w73, limit=60.0))["pc_cost"] == 0.0
 
 
 def _casadi_eval(building, f):
@@ -96,7 +96,7 @@ def test_backends_agree(building, w_oa):
         return phy.step(building, x, u, w, ops)
 
     def cost(x, u, w, ops):
-        return phy.stage_cost(building, x, u, w, 10.0, 20.0, 24.5, 15.0, 10.0, ops)
+        return phy.stage_cost(building, x, u, w, phy.Stage(10.0, 20.0, 24.5, PAPER, 15.0), ops)
 
     try:
         for f in (step, cost):
@@ -111,8 +111,8 @@ def test_torch_is_batched_and_differentiable(building):
     x = torch.tensor(np.tile(X, (3, 1)), requires_grad=True)
     u = torch.tensor(np.tile(U, (3, 1)), requires_grad=True)
     w = torch.tensor(np.tile(W, (3, 1)))
-    c = phy.stage_cost(building, phy.step(building, x, u, w, get_ops("torch")), u, w, 1.0, 20.0, 24.5,
-                       ops=get_ops("torch"))
+    c = phy.stage_cost(building, phy.step(building, x, u, w, get_ops("torch")), u, w,
+                       phy.Stage(1.0, 20.0, 24.5, PAPER), get_ops("torch"))
     assert c.shape == (3,)
     c.sum().backward()
     assert torch.isfinite(u.grad).all() and u.grad.abs().sum() > 0
@@ -183,3 +183,15 @@ def test_building_rejects_bad_bounds(model):
         phy.Building.from_model(model, T_init=[26.0] * 4)
     with pytest.raises(ValueError, match=r"building.comfort_penalty=-1.0: must be >= 0"):
         phy.Building.from_model(model, comfort_penalty=-1.0)
+
+
+def test_plant_step_is_the_step_and_the_stage_cost(building):
+    """The one closed-loop step: the next state of step(), the cost terms of cost_terms(), the power."""
+    stage = phy.Stage(np.array([10.0]), 20.0, 24.5, PAPER, limit=np.array([15.0]))
+    x1, terms = phy.plant_step(building, X[None], U[None], W[None], stage)
+    assert np.array_equal(x1, phy.step(building, X[None], U[None], W[None]))
+    assert terms["p_total"][0] == pytest.approx(50.59275, abs=1e-12)
+    assert terms["p_chiller"][0] == pytest.approx(42.5, abs=1e-12)
+    ref = phy.cost_terms(building, X[None], U[None], W[None], stage)
+    assert {k: float(v[0]) for k, v in ref.items()} == {k: float(terms[k][0]) for k in ref}
+    assert terms["pc_cost"][0] == pytest.approx(10.0 * (50.59275 - 15.0) ** 2)

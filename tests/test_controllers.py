@@ -249,7 +249,7 @@ def test_smooth_and_kinked_day_problems_agree(program, inputs, building):
     u, info = opt.solve_day(sc, 0)
     assert info["success"] and opt.problem(sc).n_aux == 5 + (program == "pc")
     kinked = OPT(building, progress=False)
-    kinked.problem = lambda s: build_day_problem(building, s.n_steps, s.limit is not None, float(s.nu), (), False)
+    kinked.problem = lambda s: build_day_problem(building, s.n_steps, s.limit is not None, s.weights, (), False)
     _, info2 = kinked.solve_day(sc, 0)
     assert kinked.problem(sc).n_aux == 0 and info2["success"]
     # Nonconvex: the two may stop at neighbouring local optima (0.012% apart on this PC window);

@@ -21,6 +21,9 @@ from lbcx.simulate import simulate
 from lbcx.solvers.convex import build_convex_problem, solve_convex, sparse_values
 from lbcx.solvers.horizon import Plan, window
 
+#: The paper's weights: comfort mu = 10, PC nu = 10.
+PAPER = phy.Weights(mu=10.0, nu=10.0)
+
 
 @pytest.fixture(scope="module")
 def tou_day(inputs):
@@ -70,7 +73,7 @@ def test_mpc_fatrop_drops_second_order_corrections_for_pc_only(building):
     """PC's windows cycled on FATROP's second-order corrections (up to 606 iterations); TOU and RTP keep
     them; the user's ``controller.fatrop`` has the last word."""
     def fatrop_opts(has_limit, user):
-        return MPC(building, fatrop=dict(user), compile=False).stage_problem(3, has_limit, 10.0).opts["fatrop"]
+        return MPC(building, fatrop=dict(user), compile=False).stage_problem(3, has_limit, PAPER).opts["fatrop"]
 
     opts = {(lim, user): fatrop_opts(lim, user) for lim in (False, True) for user in ((), (("max_soc", 2),))}
     assert opts[True, ()]["max_soc"] == 0 and "max_soc" not in opts[False, ()]
@@ -124,8 +127,7 @@ def test_mpcc_problem_is_the_physics_twin(program, short_tou, short_pc, building
     u_bar = rng.uniform(building.lb, building.ub, size=(2, 6))
     obs = sc.observe(building, 0 if program == "pc" else 10, x, u_bar, K)
     win = window(obs, 0, K)
-    nu = float(sc.nu)
-    cvx = build_convex_problem(building, K, win.limit is not None, nu)
+    cvx = build_convex_problem(building, K, win.limit is not None, sc.weights)
     cvx.set(cvx.values(win, building))
     u = rng.uniform(building.lb, building.ub, size=(K, 6))
     u[0] = win.u_prev
@@ -140,7 +142,8 @@ def test_mpcc_problem_is_the_physics_twin(program, short_tou, short_pc, building
     fixed.solve(solver="CLARABEL")
     assert fixed.status == cp.OPTIMAL
     p_total = phy.power_linearized(building, u, win.w, win.u_prev)[2]
-    terms = phy.cost_terms(building, xs[:-1], u, win.w, win.price, win.lo, win.hi, win.limit, nu, p_total=p_total)
+    terms = phy.cost_terms(building, xs[:-1], u, win.w, phy.Stage(win.price, win.lo, win.hi, sc.weights, win.limit),
+                           p_total=p_total)
     twin = terms["cost"]
     assert fixed.value == pytest.approx(twin.sum(), rel=1e-7)
     assert terms["comfort_cost"].sum() > 1.0  # some zones outside the band: the comfort aux variables bind
@@ -148,8 +151,9 @@ def test_mpcc_problem_is_the_physics_twin(program, short_tou, short_pc, building
         assert terms["pc_cost"].sum() > 1.0
     # Stage 0 is at the linearisation point: exact next state and exact stage cost.
     assert np.allclose(xs[1], phy.step(building, win.x0, u[0], win.w[0]), atol=1e-12)
-    exact0 = phy.stage_cost(building, win.x0, u[0], win.w[0], win.price[0], win.lo[0], win.hi[0],
-                            None if win.limit is None else win.limit[0], nu)
+    exact0 = phy.stage_cost(building, win.x0, u[0], win.w[0],
+                            phy.Stage(win.price[0], win.lo[0], win.hi[0], sc.weights,
+                                      None if win.limit is None else win.limit[0]))
     assert twin[0] == pytest.approx(exact0, rel=1e-12)
 
 
@@ -160,7 +164,7 @@ def test_mpcc_power_is_affine_so_the_pc_penalty_adds_no_cones(building):
     epigraph variables, the penalty repeated them and took the max(., 0)^2 form (an equality per stage).
     """
     K = 6
-    dims = {lim: build_convex_problem(building, K, lim, 10.0).problem.get_problem_data("CLARABEL")[0]["dims"]
+    dims = {lim: build_convex_problem(building, K, lim, PAPER).problem.get_problem_data("CLARABEL")[0]["dims"]
             for lim in (False, True)}
     for d in dims.values():
         assert d.soc == [3] * (2 * K)
@@ -175,7 +179,7 @@ def test_mpcc_dynamics_hold_only_the_physics_nonzeros(building):
     them always 0, which Clarabel factorised at every iteration.
     """
     K = 6
-    cvx = build_convex_problem(building, K, False, 10.0)
+    cvx = build_convex_problem(building, K, False, PAPER)
     data = cvx.problem.get_problem_data("CLARABEL")[0]
     eq = data["A"].tocsr()[: data["dims"].zero]
     assert eq.shape[0] == (K + 1) * 5
@@ -191,7 +195,7 @@ def test_mpcc_direct_clarabel_path_is_cvxpys_solve(program, terminal, inputs, bu
     prog = TOU() if program == "tou" else PC()
     sc = make_scenario(inputs, prog, select_days("2020-08-03", "2020-08-04"), start_step=140, n_steps=40, T0=24.0)
     K, rng = 12, np.random.default_rng(5)
-    cvx = build_convex_problem(building, K, sc.limit is not None, float(sc.nu), terminal)
+    cvx = build_convex_problem(building, K, sc.limit is not None, sc.weights, terminal)
     memory: dict = {}  # one solver, updated in place after the first window
     for t, day in ((0, 0), (7, 1), (33, 0)):
         x = building.state_from_temps(rng.uniform(21.0, 27.0, size=(2, 5)))
@@ -304,7 +308,7 @@ def test_mpcc_plans_the_day_end_over_a_shorter_horizon_with_the_same_optimum(pro
     assert (win.limit is not None) == (program == "pc")
     plan, info = ctrl.solve(win, None)
     assert info["success"] and plan.u.shape == (12, 6)
-    full = build_convex_problem(building, 48, win.limit is not None, float(sc.nu))
+    full = build_convex_problem(building, 48, win.limit is not None, sc.weights)
     full_plan, full_info = solve_convex(full, full.values(win, building), "CLARABEL", tight, False, {})
     assert full_info["success"] and full_plan.u.shape == (48, 6)
     assert info["objective"] == pytest.approx(full_info["objective"], rel=1e-7)
@@ -362,7 +366,7 @@ def test_compiled_mpc_plans_exactly_as_casadis_virtual_machine(short_tou, buildi
     compiled = simulate(MPC(building), short_tou, building, lookahead=6)
     vm = simulate(MPC(building, compile=False), short_tou, building, lookahead=6)
     assert np.array_equal(compiled.u, vm.u) and np.array_equal(compiled.daily_cost, vm.daily_cost)
-    prob = MPC(building).stage_problem(6, False, 0.0)
+    prob = MPC(building).stage_problem(6, False, phy.Weights(10.0, 0.0))
     assert prob.functions and all("External" in str(f) for f in prob.functions.values())
 
 

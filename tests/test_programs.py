@@ -65,3 +65,21 @@ def test_observation_is_causal_and_truncated(inputs, building):
     assert np.allclose(obs.T, 26.0)
     obs0 = sc.observe(building, 0, x, np.tile(building.u_min_power, (2, 1)), lookahead=12)
     assert obs0.w.shape == (2, 12, 6) and np.array_equal(obs0.w, sc.w[:, :12])
+
+
+def test_weights_travel_together_from_building_and_program(inputs):
+    """mu is the building's comfort penalty, nu the program's; the simulator charges both from the scenario."""
+    from dataclasses import replace
+
+    from lbcx.building.physics import Weights
+    from lbcx.controllers.constant import Constant
+    from lbcx.simulate import simulate
+
+    days = select_days("2020-08-03", "2020-08-03")
+    mu7 = replace(inputs, building=replace(inputs.building, comfort_penalty=7.0))
+    sc10, sc7 = (make_scenario(i, PC(nu=3.0), days, start_step=150, n_steps=12) for i in (inputs, mu7))
+    assert sc10.weights == Weights(mu=10.0, nu=3.0) and sc7.weights == Weights(mu=7.0, nu=3.0)
+    r10, r7 = (simulate(Constant(inputs.building, "max_cooling"), sc, inputs.building) for sc in (sc10, sc7))
+    assert r10.comfort_cost.sum() > 0 and r10.pc_cost.sum() > 0
+    np.testing.assert_allclose(r7.comfort_cost, 0.7 * r10.comfort_cost, rtol=1e-12)
+    np.testing.assert_array_equal(r7.pc_cost, r10.pc_cost)

@@ -10,7 +10,8 @@ physics.  The reduced-order model (ROM) is the one published with the paper
 * ``P = (1/COP) sum(m) max(T_oa - T_s, 0) + k1 sum(m)^3 + k2`` in kW;
 * stage cost (paper eq. 3-4, plus the PC penalty of section 5.1.1)
   ``c_t = lambda_t P_t tau + mu sum_z dev(T_z(t))^2 + nu max(P_t - limit_t, 0)^2``,
-  where ``dev`` is the distance of ``T_z`` outside the comfort band.
+  where ``dev`` is the distance of ``T_z`` outside the comfort band; a :class:`Stage` holds
+  ``lambda_t``, the band, ``limit_t`` and the :class:`Weights` ``mu``, ``nu``.
 
 Arrays: actions ``u = [m_1..m_5, T_supply]`` and exogenous inputs
 ``w = [T_oa, Q_1..Q_5]`` (kW) on the last axis.  Each function takes an
@@ -32,6 +33,8 @@ N_ACTIONS = N_ZONES + 1
 N_EXO = N_ZONES + 1
 ACTION_NAMES = ("m_1", "m_2", "m_3", "m_4", "m_5", "T_supply")
 EXO_NAMES = ("T_oa", "Q_solar_1", "Q_solar_2", "Q_solar_3", "Q_solar_4", "Q_solar_5")
+#: The parts of a stage cost (:func:`cost_terms`); ``pc_cost`` only under a power limit.
+COST_TERMS = ("energy_cost", "comfort_cost", "pc_cost", "cost")
 
 
 def _floats(a: Any) -> tuple[float, ...]:
@@ -181,47 +184,90 @@ def outside_sq(v: Any, lo: Any, hi: Any, ops: Ops = NUMPY) -> Any:
     return ops.relu(lo - v) ** 2 if lo is not None else ops.relu(v - hi) ** 2
 
 
-def cost_terms(
-    b: Building,
-    x: Any,
-    u: Any,
-    w: Any,
-    price: Any,
-    lo: Any,
-    hi: Any,
-    limit: Any = None,
-    nu: float = 0.0,
-    ops: Ops = NUMPY,
-    p_total: Any = None,
-) -> dict[str, Any]:
+@dataclass(frozen=True)
+class Weights:
+    """The two penalty weights of the stage cost: comfort ``mu`` (per K^2) and PC power ``nu`` (per kW^2).
+
+    ``mu`` is the building's (``building.comfort_penalty``), ``nu`` the program's; they travel
+    together from the scenario to every solver and loop, and key the solvers' caches (hashable).
+    """
+
+    mu: float
+    nu: float
+
+
+@dataclass(frozen=True)
+class Stage:
+    """What a step's cost needs besides state, action and weather: price, comfort band, power limit, weights.
+
+    Fields are numbers, numpy arrays, torch tensors or solver symbols alike.  A whole day's record
+    (``price``/``limit`` ``[B, N]``, ``lo``/``hi`` ``[N]``) gives step ``t``'s with :meth:`at`.
+    ``limit=None`` means no power limit (TOU, RTP).
+    """
+
+    price: Any
+    lo: Any
+    hi: Any
+    weights: Weights
+    limit: Any = None
+
+    def at(self, t: int) -> Stage:
+        """Step ``t`` of a day's record: ``price[:, t]``, ``lo[t]``, ``hi[t]``, ``limit[:, t]``."""
+        return Stage(self.price[:, t], self.lo[t], self.hi[t], self.weights,
+                     None if self.limit is None else self.limit[:, t])
+
+    def days(self, idx: Any) -> Stage:
+        """The record of days ``idx`` (the first axis of ``price`` and ``limit``)."""
+        return Stage(self.price[idx], self.lo, self.hi, self.weights, None if self.limit is None else self.limit[idx])
+
+    def map(self, fn: Any) -> Stage:
+        """The record with ``fn`` applied to each array (e.g. to make torch tensors of it)."""
+        return Stage(fn(self.price), fn(self.lo), fn(self.hi), self.weights,
+                     None if self.limit is None else fn(self.limit))
+
+
+def cost_terms(b: Building, x: Any, u: Any, w: Any, stage: Stage, ops: Ops = NUMPY,
+               p_total: Any = None) -> dict[str, Any]:
     """Stage cost of step t and its parts (paper eq. 3-4 and the PC penalty).
 
     ``x`` is the state at the start of the step (the comfort term charges
     ``T(t)``, as in eq. 3 and the loss of eq. 11); ``u`` the applied action.
-    ``limit=None`` means no power limit (TOU, RTP).  ``p_total`` lets the
-    convex twin pass its own power; by default the exact power is used.
+    ``p_total`` lets the convex twin pass its own power; by default the exact power is used.
     """
     if p_total is None:
         p_total = power(b, u, w, ops)[2]
-    energy = price * p_total * b.dt_h
+    energy = stage.price * p_total * b.dt_h
     T = temps(b, x, ops)
+    lo, hi = stage.lo, stage.hi
     if not isinstance(lo, (int, float)):
         lo, hi = ops.expand(lo), ops.expand(hi)  # one band value per batch entry: broadcast over zones
-    comfort = b.comfort_penalty * ops.sum(outside_sq(T, lo, hi, ops))
+    comfort = stage.weights.mu * ops.sum(outside_sq(T, lo, hi, ops))
     terms = {"energy_cost": energy, "comfort_cost": comfort}
     total = energy + comfort
-    if limit is not None:
-        pc = nu * outside_sq(p_total, None, limit, ops)
+    if stage.limit is not None:
+        pc = stage.weights.nu * outside_sq(p_total, None, stage.limit, ops)
         terms["pc_cost"] = pc
         total = total + pc
     terms["cost"] = total
     return terms
 
 
-def stage_cost(b: Building, x: Any, u: Any, w: Any, price: Any, lo: Any, hi: Any,
-               limit: Any = None, nu: float = 0.0, ops: Ops = NUMPY) -> Any:
+def stage_cost(b: Building, x: Any, u: Any, w: Any, stage: Stage, ops: Ops = NUMPY) -> Any:
     """Total stage cost ``c(x_t, u_t, w_t)``; see :func:`cost_terms`."""
-    return cost_terms(b, x, u, w, price, lo, hi, limit, nu, ops)["cost"]
+    return cost_terms(b, x, u, w, stage, ops)["cost"]
+
+
+def plant_step(b: Building, x: Any, u: Any, w: Any, stage: Stage, ops: Ops = NUMPY) -> tuple[Any, dict[str, Any]]:
+    """Apply ``u`` to the exact plant for one step: the next state, and the step's power and cost terms.
+
+    The one closed-loop step of the simulator, the Gymnasium environment and the
+    learners' differentiable rollouts (numpy or torch, batched over days on the
+    first axis).  The terms are :func:`cost_terms`' plus ``p_chiller``,
+    ``p_fan`` and ``p_total`` (kW).
+    """
+    p_ch, p_fan, p_tot = power(b, u, w, ops)
+    terms = cost_terms(b, x, u, w, stage, ops, p_total=p_tot)
+    return step(b, x, u, w, ops), {"p_chiller": p_ch, "p_fan": p_fan, "p_total": p_tot, **terms}
 
 
 # --- the convex twin (paper section 3.3) ------------------------------------

@@ -127,7 +127,7 @@ def bench_mpc(programs: list[str], days: int, lookaheads: list[int],
     for prog in programs:
         exp = _experiment(prog, days)
         sc = exp.scenario("test")
-        has_limit, nu = sc.limit is not None, float(sc.nu)
+        has_limit, weights = sc.limit is not None, sc.weights
         opt_cost = simulate(OPT(exp.building, progress=False), sc, exp.building).daily_cost.mean()
         for name in names:
             for K in lookaheads:
@@ -136,7 +136,7 @@ def bench_mpc(programs: list[str], days: int, lookaheads: list[int],
                 for rep in range(repeats):
                     ctrl = factory(exp.building)
                     tic = time.perf_counter()  # one-off graph build / DPP compile, outside the per-day time
-                    ctrl.prepare(K, has_limit, nu)
+                    ctrl.prepare(K, has_limit, weights)
                     if rep == 0:
                         build_s = time.perf_counter() - tic
                     r = simulate(ctrl, sc, exp.building, lookahead=K)
@@ -261,8 +261,7 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8) -> 
         ctrl = exp.controller()
         h = horizons(train, exp.building, K, ctrl.windows)
         probe = h.days(np.arange(train.n_days))
-        probe = type(probe)(**{**probe.__dict__, "w": probe.w[:, 144:147], "price": probe.price[:, 144:147],
-                               "limit": None})
+        probe = type(probe)(**{**probe.__dict__, "w": probe.w[:, 144:147]})  # three steps of every day
         tic = time.perf_counter()
         cost = ctrl.rollout(probe)
         fwd = (time.perf_counter() - tic) / 3

@@ -76,17 +76,12 @@ class Batch:
 
     x0: torch.Tensor  # [B, 5]
     w: torch.Tensor  # [B, N, 6]
-    price: torch.Tensor  # [B, N] charged
-    limit: torch.Tensor | None  # [B, N]
-    lo: torch.Tensor  # [N]
-    hi: torch.Tensor
+    stages: phy.Stage  # charged price and limit [B, N], band [N], weights
     exo: torch.Tensor  # [N, B, F]
-    nu: float
 
     def days(self, idx: np.ndarray) -> Batch:
         i = torch.as_tensor(idx)
-        return Batch(self.x0[i], self.w[i], self.price[i], None if self.limit is None else self.limit[i],
-                     self.lo, self.hi, self.exo[:, i], self.nu)
+        return Batch(self.x0[i], self.w[i], self.stages.days(i), self.exo[:, i])
 
 
 def to_batch(scenario: Scenario, building: Building, features: Features, dtype: torch.dtype,
@@ -94,9 +89,8 @@ def to_batch(scenario: Scenario, building: Building, features: Features, dtype: 
     def t(a: np.ndarray) -> torch.Tensor:
         return torch.as_tensor(np.asarray(a), dtype=dtype, device=device)
 
-    return Batch(t(building.state_from_temps(scenario.T0)), t(scenario.w), t(scenario.price),
-                 None if scenario.limit is None else t(scenario.limit), t(scenario.band_lo), t(scenario.band_hi),
-                 t(features.exogenous_table(scenario, building)), float(scenario.nu))
+    return Batch(t(building.state_from_temps(scenario.T0)), t(scenario.w), scenario.stages.map(t),
+                 t(features.exogenous_table(scenario, building)))
 
 
 def rollout(policy: nn.Module, batch: Batch, building: Building, features: Features,
@@ -115,11 +109,8 @@ def rollout(policy: nn.Module, batch: Batch, building: Building, features: Featu
             u = policy(torch.cat([*features.state(x, T), batch.exo[t]], dim=1)).to(x.dtype)
         else:
             u = actions[:, t]
-        w_t = batch.w[:, t]
-        limit = None if batch.limit is None else batch.limit[:, t]
-        total = total + phy.stage_cost(building, x, u, w_t, batch.price[:, t], batch.lo[t], batch.hi[t],
-                                       limit, batch.nu, ops)
-        x = phy.step(building, x, u, w_t, ops)
+        x, terms = phy.plant_step(building, x, u, batch.w[:, t], batch.stages.at(t), ops)
+        total = total + terms["cost"]
         us.append(u)
     return total, torch.stack(us, dim=1)
 

@@ -36,6 +36,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from lbcx.building.physics import Weights
 from lbcx.controllers.receding import RecedingHorizon
 from lbcx.scenario import Scenario
 from lbcx.solvers.horizon import Plan, Window
@@ -84,20 +85,20 @@ class MPC(RecedingHorizon):
         is about linear in the stages, FATROP's and IPOPT's alike."""
         return True
 
-    def prepare(self, K: int, has_limit: bool, nu: float) -> None:
+    def prepare(self, K: int, has_limit: bool, weights: Weights) -> None:
         for k in self.sizes(K):
             # IPOPT's: cold (with FATROP: the first solve of a day, and the retries) and warm (IPOPT alone).
             for warm in (False, True) if self.solver == "ipopt" else (False,):
-                self.problem(k, has_limit, nu, warm)
+                self.problem(k, has_limit, weights, warm)
             if self.solver == "fatrop":  # the graph, its derivatives (compiled); each day's solver at first use
-                self.stage_problem(k, has_limit, nu)
+                self.stage_problem(k, has_limit, weights)
 
-    def stage_problem(self, K: int, has_limit: bool, nu: float) -> StageProblem:
-        return build_stage_problem(self.building, K, has_limit, nu, self.smooth, tuple(sorted(self.fatrop.items())),
-                                   self.compile)
+    def stage_problem(self, K: int, has_limit: bool, weights: Weights) -> StageProblem:
+        return build_stage_problem(self.building, K, has_limit, weights, self.smooth,
+                                   tuple(sorted(self.fatrop.items())), self.compile)
 
-    def problem(self, K: int, has_limit: bool, nu: float, warm: bool) -> DayProblem:
-        return build_day_problem(self.building, K, has_limit, nu, self._opts(warm), smooth=self.smooth)
+    def problem(self, K: int, has_limit: bool, weights: Weights, warm: bool) -> DayProblem:
+        return build_day_problem(self.building, K, has_limit, weights, self._opts(warm), smooth=self.smooth)
 
     def reset(self, scenario: Scenario) -> None:
         super().reset(scenario)
@@ -106,7 +107,7 @@ class MPC(RecedingHorizon):
     def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
         win, warm = self.trimmed(win, warm)
         if self.solver == "fatrop" and warm is not None:
-            prob = self.stage_problem(win.K, win.limit is not None, self._nu)
+            prob = self.stage_problem(win.K, win.limit is not None, self._weights)
             key = (win.day, win.K, win.limit is not None)
             if key not in self._day_solvers:
                 self._day_solvers[key] = prob.new_solver()
@@ -136,7 +137,7 @@ class MPC(RecedingHorizon):
                guess: np.ndarray | None = None) -> tuple[Plan | None, dict[str, Any]]:
         """One IPOPT solve: warm (primal and dual from ``warm``) or cold from actions ``guess``."""
         b = self.building
-        prob = self.problem(win.K, win.limit is not None, self._nu, warm is not None)
+        prob = self.problem(win.K, win.limit is not None, self._weights, warm is not None)
         lbu, ubu = win.action_bounds(b)
         data = (win.price, win.lo, win.hi, win.limit)
         box = prob.aux_box(*data)

@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from lbcx.building.physics import Weights
 from lbcx.controllers.receding import RecedingHorizon
 from lbcx.scenario import Scenario
 from lbcx.solvers.convex import ConvexProblem, build_convex_problem, solve_convex
@@ -47,13 +48,13 @@ class MPCC(RecedingHorizon):
         about linear in the stages; not with a terminal cost."""
         return self.terminal_form is None
 
-    def prepare(self, K: int, has_limit: bool, nu: float) -> None:
+    def prepare(self, K: int, has_limit: bool, weights: Weights) -> None:
         for k in self.sizes(K):
-            build_convex_problem(self.building, k, has_limit, nu, self.terminal_form).problem.get_problem_data(
+            build_convex_problem(self.building, k, has_limit, weights, self.terminal_form).problem.get_problem_data(
                 self.solver)
 
     def convex_problem(self, win: Window) -> ConvexProblem:
-        return build_convex_problem(self.building, win.K, win.limit is not None, self._nu, self.terminal_form)
+        return build_convex_problem(self.building, win.K, win.limit is not None, self._weights, self.terminal_form)
 
     def reset(self, scenario: Scenario) -> None:
         super().reset(scenario)

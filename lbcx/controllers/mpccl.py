@@ -65,10 +65,7 @@ class Horizons:
 
     x0: torch.Tensor  # [B, 5]
     w: torch.Tensor  # [B, N, 6] realised exogenous inputs
-    price: torch.Tensor  # [B, N] charged
-    limit: torch.Tensor | None  # [B, N]
-    lo: torch.Tensor  # [N]
-    hi: torch.Tensor
+    stages: phy.Stage  # charged price and limit [B, N], band [N], weights
     hw: torch.Tensor  # [N, B, K, 6] forecast windows
     hprice: torch.Tensor  # [N, B, K] forecast price (>= 0)
     hlo: torch.Tensor  # [N, K]
@@ -77,13 +74,11 @@ class Horizons:
     lbu: torch.Tensor  # [N, K, 6]
     ubu: torch.Tensor
     j: list[int]  # terminal window per step
-    nu: float
 
     def days(self, idx: np.ndarray) -> Horizons:
         i = torch.as_tensor(idx)
-        pick = {"x0": self.x0[i], "w": self.w[i], "price": self.price[i], "hw": self.hw[:, i],
-                "hprice": self.hprice[:, i],
-                "limit": None if self.limit is None else self.limit[i],
+        pick = {"x0": self.x0[i], "w": self.w[i], "hw": self.hw[:, i], "hprice": self.hprice[:, i],
+                "stages": self.stages.days(i),
                 "hlimit": None if self.hlimit is None else self.hlimit[:, i]}
         return Horizons(**{**self.__dict__, **pick})
 
@@ -103,14 +98,11 @@ def horizons(scenario: Scenario, building: phy.Building, K: int, windows: int) -
         return torch.as_tensor(np.asarray(a), dtype=torch.float64)
 
     return Horizons(
-        x0=t64(building.state_from_temps(scenario.T0)), w=t64(scenario.w), price=t64(scenario.price),
-        limit=None if scenario.limit is None else t64(scenario.limit),
-        lo=t64(scenario.band_lo), hi=t64(scenario.band_hi),
+        x0=t64(building.state_from_temps(scenario.T0)), w=t64(scenario.w), stages=scenario.stages.map(t64),
         hw=t64([r[0]["w"] for r in rows]), hprice=t64([np.maximum(r[0]["price"], 0.0) for r in rows]),
         hlo=t64([r[0]["lo"] for r in rows]), hhi=t64([r[0]["hi"] for r in rows]),
         hlimit=None if scenario.limit is None else t64([r[0]["limit"] for r in rows]),
         lbu=t64([r[1] for r in rows]), ubu=t64([r[2] for r in rows]), j=[r[3] for r in rows],
-        nu=float(scenario.nu),
     )
 
 
@@ -165,12 +157,12 @@ class MPCCL(MPCC):
                             memory=self.day_memory(win))
 
     # --- training through the layer
-    def layer(self, K: int, has_limit: bool, nu: float) -> tuple[Any, list[str]]:
-        key = (K, has_limit, nu)
+    def layer(self, K: int, has_limit: bool, weights: phy.Weights) -> tuple[Any, list[str]]:
+        key = (K, has_limit, weights)
         if key not in self._layers:
             from cvxpylayers.torch import CvxpyLayer
 
-            cvx = build_convex_problem(self.building, K, has_limit, nu, terminal=self.form)
+            cvx = build_convex_problem(self.building, K, has_limit, weights, terminal=self.form)
             names = list(cvx.params)
             # diffcp solves the batch and differentiates it; layer_solver is its cone solver.
             layer = CvxpyLayer(cvx.problem, parameters=[cvx.params[n] for n in names], variables=[cvx.U],
@@ -200,7 +192,7 @@ class MPCCL(MPCC):
         """
         b, ops = self.building, get_ops("torch")
         K = h.hw.shape[2]
-        layer, names = self.layer(K, h.limit is not None, h.nu)
+        layer, names = self.layer(K, h.hlimit is not None, h.stages.weights)
         lb, ub = (torch.as_tensor(v, dtype=torch.float64) for v in (b.lb, b.ub))
         x = h.x0
         u_prev = torch.as_tensor(b.u_min_power, dtype=torch.float64).expand(x.shape[0], -1)
@@ -218,10 +210,9 @@ class MPCCL(MPCC):
                     "q": torch.nn.functional.softplus(self.q_raw[h.j[t]])}
             (U,) = layer(*[vals[n] for n in names], solver_args=args)
             u = torch.maximum(torch.minimum(U[:, 0], ub), lb)
-            limit = None if h.limit is None else h.limit[:, t]
-            cost = phy.stage_cost(b, x, u, h.w[:, t], h.price[:, t], h.lo[t], h.hi[t], limit, h.nu, ops)
-            chunk = chunk + cost
-            x, u_prev = phy.step(b, x, u, h.w[:, t], ops), u
+            x_next, terms = phy.plant_step(b, x, u, h.w[:, t], h.stages.at(t), ops)
+            chunk = chunk + terms["cost"]
+            x, u_prev = x_next, u
             if chunk_done is not None and tbptt and (t + 1 + offset) % int(tbptt) == 0:
                 chunk_done(chunk)
                 total, chunk = total + chunk.detach(), torch.zeros_like(total)

@@ -39,7 +39,7 @@ class OPT:
 
     def problem(self, scenario: Scenario) -> DayProblem:
         return build_day_problem(self.building, scenario.n_steps, scenario.limit is not None,
-                                 float(scenario.nu), tuple(sorted(self.ipopt.items())))
+                                 scenario.weights, tuple(sorted(self.ipopt.items())))
 
     def solve_day(self, scenario: Scenario, d: int, u_guess: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
         """Locally optimal actions ``[N, 6]`` of day ``d`` from one start, and solver statistics."""

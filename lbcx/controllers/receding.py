@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from lbcx.building.physics import N_ACTIONS, N_ZONES, Building
+from lbcx.building.physics import N_ACTIONS, N_ZONES, Building, Weights
 from lbcx.scenario import Observation, Scenario
 from lbcx.solvers.horizon import Plan, Window, padded, window
 
@@ -73,13 +73,13 @@ class RecedingHorizon:
         k = min(s for s in self.sizes(win.K) if s >= win.n_valid)
         return win.head(k), None if warm is None else warm.head(k)
 
-    def prepare(self, K: int, has_limit: bool, nu: float) -> None:
+    def prepare(self, K: int, has_limit: bool, weights: Weights) -> None:
         """Build the K-step problem(s) now (done lazily by the first solve otherwise): a one-off cost
         that benchmarks keep apart from the per-step time."""
 
     def reset(self, scenario: Scenario) -> None:
         self.stats = []
-        self._nu = float(scenario.nu)  # the PC penalty weight, part of every horizon's problem
+        self._weights = scenario.weights  # the penalty weights, part of every horizon's problem
         self._plans = [None] * scenario.n_days
         self._days = [d.strftime("%Y-%m-%d") for d in scenario.days]
 

@@ -4,13 +4,13 @@
   DPC uses), float32;
 * action: the 6-D box normalised to ``[-1, 1]`` (clipped, then scaled to
   ``[lb, ub]``), so off-the-shelf policies with Gaussian heads fit it;
-* reward: minus the stage cost of :func:`lbcx.building.physics.cost_terms`
+* reward: minus the stage cost of :func:`lbcx.building.physics.plant_step`
   (the one cost definition), charged on the realised price; the cost terms
   are in ``info``;
 * reset: a random day of the split (seeded through ``reset(seed=...)``), or
   ``options={"day": i}``; every episode starts from the scenario's ``T0``.
 
-The plant steps with the exact bilinear model, like the simulator's.
+The plant steps with the exact bilinear model, the simulator's own step.
 """
 
 from __future__ import annotations
@@ -76,6 +76,7 @@ class SmallOfficeEnv(gym.Env):
         if not 0 <= self.day < n:
             raise ValueError(f"options.day={self.day}: the scenario has days 0..{n - 1}")
         self._day_sc = self.scenario.subset([self.day])
+        self._stages = self._day_sc.stages
         self.t = 0
         self.x = self.building.state_from_temps(self.scenario.T0[self.day])
         self.u_prev = self.building.u_min_power
@@ -86,13 +87,9 @@ class SmallOfficeEnv(gym.Env):
             raise RuntimeError("step() before reset()")
         if self.t >= self.scenario.n_steps:
             raise RuntimeError("step() after the end of the day; call reset()")
-        sc, d, t = self.scenario, self.day, self.t
+        sc, t = self._day_sc, self.t
         u = self.action_to_u(action)
-        w = sc.w[d, t]
-        limit = None if sc.limit is None else sc.limit[d, t]
-        terms = phy.cost_terms(self.building, self.x, u, w, sc.price[d, t], sc.band_lo[t], sc.band_hi[t],
-                               limit, sc.nu)
-        self.x = phy.step(self.building, self.x, u, w)
-        self.u_prev, self.t = u, t + 1
-        info = {k: float(v) for k, v in terms.items()}
-        return self._obs(), -float(terms["cost"]), self.t == sc.n_steps, False, info
+        x, terms = phy.plant_step(self.building, self.x[None], u[None], sc.w[:, t], self._stages.at(t))
+        self.x, self.u_prev, self.t = x[0], u, t + 1
+        info = {k: float(v[0]) for k, v in terms.items() if k in phy.COST_TERMS}
+        return self._obs(), -info["cost"], self.t == sc.n_steps, False, info

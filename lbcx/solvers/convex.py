@@ -146,7 +146,7 @@ def _parameters(K: int, n_F: int, n_G: int, has_limit: bool, terminal: str | Non
 
 
 @lru_cache(maxsize=32)
-def build_convex_problem(building: Building, K: int, has_limit: bool, nu: float,
+def build_convex_problem(building: Building, K: int, has_limit: bool, weights: phy.Weights,
                          terminal: str | None = None) -> ConvexProblem:
     """Build (once, cached) the DPP problem over ``K`` stages.
 
@@ -177,8 +177,8 @@ def build_convex_problem(building: Building, K: int, has_limit: bool, nu: float,
     for k in range(K):
         cons.append(fan[k] >= phy.fan_power(building, phy.total_flow(U[k], ops)))
         p_total = phy.power_linearized(building, U[k], None, None, ops, load=S[k], fan=fan[k])[2]
-        stage.append(phy.cost_terms(building, X[k], U[k], None, P["price"][k], P["lo"][k], P["hi"][k],
-                                    P["limit"][k] if has_limit else None, nu, ops, p_total=p_total)["cost"])
+        st = phy.Stage(P["price"][k], P["lo"][k], P["hi"][k], weights, P["limit"][k] if has_limit else None)
+        stage.append(phy.cost_terms(building, X[k], U[k], None, st, ops, p_total=p_total)["cost"])
     objective = cp.sum(cp.hstack(stage))
     if terminal:
         objective = objective + P["theta"] @ X[K]

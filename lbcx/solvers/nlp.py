@@ -170,12 +170,12 @@ class StageFunctions:
     n_aux: int
 
 
-def stage_functions(building: Building, has_limit: bool, nu: float, smooth: bool) -> StageFunctions:
+def stage_functions(building: Building, has_limit: bool, weights: phy.Weights, smooth: bool) -> StageFunctions:
     """The stage's functions; ``smooth``: comfort and PC terms by aux points, else ``max(., 0)^2``."""
     xs, us, ws = ca.SX.sym("x", N_ZONES), ca.SX.sym("u", N_ACTIONS), ca.SX.sym("w", 6)
     pr, lo, hi, lim = (ca.SX.sym(n) for n in ("price", "lo", "hi", "limit"))
     ops, aux = projection_ops() if smooth else (get_ops("casadi"), [])
-    cost = phy.stage_cost(building, xs, us, ws, pr, lo, hi, lim if has_limit else None, nu, ops)
+    cost = phy.stage_cost(building, xs, us, ws, phy.Stage(pr, lo, hi, weights, lim if has_limit else None), ops)
 
     def stack(i: int) -> ca.SX:
         return ca.vertcat(*[r[i] for r in aux]) if aux else ca.SX(0, 1)
@@ -190,7 +190,7 @@ def stage_functions(building: Building, has_limit: bool, nu: float, smooth: bool
 
 
 @lru_cache(maxsize=16)
-def build_day_problem(building: Building, n_steps: int, has_limit: bool, nu: float,
+def build_day_problem(building: Building, n_steps: int, has_limit: bool, weights: phy.Weights,
                       ipopt: tuple[tuple[str, Any], ...] = (), smooth: bool = True) -> DayProblem:
     """Build (once, cached) the multiple-shooting NLP of a day of ``n_steps``.
 
@@ -198,7 +198,7 @@ def build_day_problem(building: Building, n_steps: int, has_limit: bool, nu: flo
     (:func:`projection_ops`) rather than ``max(., 0)^2``.  Same optimum; fewer
     iterations for OPT's cold day solves, more for MPC's warm-started short ones.
     """
-    f = stage_functions(building, has_limit, nu, smooth)
+    f = stage_functions(building, has_limit, weights, smooth)
     n, n_aux = n_steps, f.n_aux
     U = ca.SX.sym("U", N_ACTIONS, n)
     X = ca.SX.sym("X", N_ZONES, n)  # X[:, k] is x_{k+1}
@@ -333,7 +333,7 @@ class StageProblem(StageNLP):
 
 
 @lru_cache(maxsize=32)
-def build_stage_problem(building: Building, K: int, has_limit: bool, nu: float, smooth: bool = False,
+def build_stage_problem(building: Building, K: int, has_limit: bool, weights: phy.Weights, smooth: bool = False,
                         fatrop: tuple[tuple[str, Any], ...] = (), compile: bool = False) -> StageProblem:
     """Build (once per K and options, cached) the stage-ordered K-step NLP with FATROP.
 
@@ -342,7 +342,7 @@ def build_stage_problem(building: Building, K: int, has_limit: bool, nu: float, 
     points of :func:`projection_ops` ride with each stage's actions.
     ``compile``: the NLP's functions as C (:func:`lbcx.solvers.compiled.compile_functions`).
     """
-    f = stage_functions(building, has_limit, nu, smooth)
+    f = stage_functions(building, has_limit, weights, smooth)
     X = [ca.SX.sym(f"x{k}", N_ZONES) for k in range(K + 1)]
     U = [ca.SX.sym(f"u{k}", N_ACTIONS) for k in range(K)]
     Y = [ca.SX.sym(f"y{k}", f.n_aux) for k in range(K)]
