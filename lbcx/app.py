@@ -41,6 +41,7 @@ from lbcx.programs import Program
 from lbcx.scenario import Scenario, make_scenario
 from lbcx.simulate import Rollout, simulate
 from lbcx.threads import use_threads
+from lbcx.trainers import SCHEMAS, NoTrainer
 
 log = logging.getLogger(__name__)
 
@@ -106,19 +107,18 @@ def _check_shape(cfg: DictConfig) -> None:
 
 
 def _trainer_problem(cfg: DictConfig) -> str | None:
-    """The trainer's keys against those its controller declares (a trainer it does not use would be
-    ignored, yet be part of the config hash: the same run twice under two hashes)."""
-    trainer_defaults = schema.trainer_defaults(cfg.controller)
-    trainer_name, trainer_keys = cfg.trainer.get("name", "none"), [str(k) for k in cfg.trainer if k != "name"]
-    if trainer_defaults is None:
-        if trainer_name == "none" and not trainer_keys:
-            return None
-        with_keys = f" with {', '.join(sorted(trainer_keys))}" if trainer_keys else ""
-        return f"trainer={trainer_name}{with_keys}: controller={cfg.controller.name} takes no trainer (trainer=none)"
-    if trainer_keys and not set(trainer_keys) & set(trainer_defaults):
-        return (f"trainer={trainer_name} does not fit controller={cfg.controller.name}: none of its keys "
-                f"{sorted(trainer_keys)} is one of {sorted(trainer_defaults)}")
-    return schema.unknown_keys(trainer_keys, list(trainer_defaults), "trainer")
+    """The trainer against the one its controller reads (a trainer it does not use would be ignored,
+    yet be part of the config hash: the same run twice under two hashes).  Its keys and types were
+    checked by Hydra against the trainer's own schema (:mod:`lbcx.trainers`)."""
+    wanted = schema.trainer_schema(cfg.controller)
+    given = OmegaConf.get_type(cfg.trainer)
+    name = cfg.trainer.get("name", "none")
+    if given is NoTrainer or given is wanted:
+        return None
+    if wanted is None:
+        return f"trainer={name}: controller={cfg.controller.name} takes no trainer (trainer=none)"
+    expected = next((n for n, s in SCHEMAS.items() if s is wanted), wanted.__name__)
+    return f"trainer={name} does not fit controller={cfg.controller.name}: it takes trainer={expected}"
 
 
 def _check_values(cfg: DictConfig) -> None:

@@ -4,9 +4,10 @@
 YAML file and command-line override is merged onto these dataclasses: a
 misspelt key (``lookahed: 3``, ``days.tset``) or a wrong type
 (``lookahead=abc``) is refused by Hydra with the key named, before any data
-is loaded.  The groups whose content depends on the choice (building,
-program, controller, trainer) are typed ``Any`` here; their keys are checked
-against the signature of their ``_target_`` by :func:`check_target_keys`.
+is loaded.  Each trainer has its own schema (:mod:`lbcx.trainers`), selected by
+its YAML file.  The groups whose content is a ``_target_`` and its arguments
+(building, program, controller) are typed ``Any`` here; their keys are checked
+against the signature of the target by :func:`check_target_keys`.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 from hydra.utils import get_object
 from omegaconf import MISSING, DictConfig, OmegaConf
+
+from lbcx.trainers import SCHEMAS
 
 #: Keys Hydra's ``instantiate`` reads itself.
 HYDRA_KEYS = {"_target_", "_partial_", "_convert_", "_recursive_", "_args_"}
@@ -93,8 +96,11 @@ class LbcxConfig:
 
 
 def register() -> None:
-    """Put the schema into Hydra's ConfigStore (idempotent)."""
-    ConfigStore.instance().store(name="lbcx_schema", node=LbcxConfig)
+    """Put the schemas into Hydra's ConfigStore (idempotent): the top level and each trainer's."""
+    cs = ConfigStore.instance()
+    cs.store(name="lbcx_schema", node=LbcxConfig)
+    for name, node in SCHEMAS.items():
+        cs.store(group="trainer", name=f"{name}_schema", node=node)
 
 
 def unknown_keys(keys: list[str], allowed: list[str], where: str) -> str | None:
@@ -150,10 +156,10 @@ def check_target_keys(node: DictConfig, where: str, bound: tuple[str, ...] = ())
     return None if var_kw else unknown_keys(keys, allowed, where)
 
 
-def trainer_defaults(node: DictConfig) -> dict[str, Any] | None:
-    """The trainer keys a controller class declares (``trainer_defaults``); None: it takes no trainer."""
+def trainer_schema(node: DictConfig) -> type | None:
+    """The trainer schema a controller class reads (``trainer_schema``); None: it takes no trainer."""
     try:
-        return getattr(get_object(node.get("_target_")), "trainer_defaults", None)
+        return getattr(get_object(node.get("_target_")), "trainer_schema", None)
     except Exception:  # reported by check_target_keys
         return None
 

@@ -18,6 +18,7 @@ rest the same way for all of them:
 from __future__ import annotations
 
 import copy
+import dataclasses
 import logging
 import tempfile
 import time
@@ -90,8 +91,10 @@ def train(learner: Trainable, epoch_fn: Callable[[int, np.random.Generator], lis
         learner.history = history  # keep the whole curve, not the best checkpoint's prefix
 
 
-def trainer_config(trainer: Any, defaults: dict[str, Any]) -> dict[str, Any]:
-    """The learner's ``trainer`` config over its defaults; unknown keys are refused by name."""
+def trainer_config(trainer: Any, schema: type) -> dict[str, Any]:
+    """The learner's ``trainer`` config over its schema's defaults (:mod:`lbcx.trainers`); unknown keys
+    are refused by name (Hydra refuses them first in a run; this covers learners built in Python)."""
+    defaults = {k: v for k, v in dataclasses.asdict(schema()).items() if k != "name"}
     given = {k: v for k, v in dict(trainer or {}).items() if k != "name"}
     unknown = sorted(set(given) - set(defaults))
     if unknown:

@@ -135,3 +135,17 @@ def test_bad_checkpoint_is_one_clear_error(tmp_path, monkeypatch):
     with pytest.raises(ValueError, match=r"controller.checkpoint=nope: no such run in sqlite:///"):
         run(compose_config([*TRAIN, "controller.checkpoint=nope", f"mlflow.tracking_uri={uri}"]))
     assert len(mlflow.search_runs(search_all_experiments=True)) == 0  # refused before OPT or any run
+
+
+def test_settings_are_checked_against_the_trainer_schema_and_the_program_sizes(building):
+    """A learner built in Python gets its trainer's defaults from lbcx.trainers, refuses unknown
+    trainer keys, and refuses a program its hidden_by_program does not size."""
+    from lbcx.trainers import DPCTrainer
+
+    d = DPC(building, "tou", 3, hidden=[8], trainer={"epochs": 3}, progress=False)
+    assert d.cfg["epochs"] == 3 and d.cfg["lr"] == DPCTrainer().lr and "name" not in d.cfg
+    with pytest.raises(ValueError, match=r"trainer: unknown key\(s\) \['epoch'\]"):
+        DPC(building, "tou", 3, hidden=[8], trainer={"epoch": 3})
+    with pytest.raises(ValueError, match=r"controller\.hidden_by_program has no entry for program 'pc'"):
+        DPC(building, "pc", 3, hidden_by_program={"tou": [8]})
+    assert DPC(building, "pc", 3, hidden_by_program={"pc": [4, 4]}).hidden_layers == [4, 4]

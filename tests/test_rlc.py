@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import mlflow
 import pytest
+from hydra.errors import ConfigCompositionException
 
 from lbcx.app import compose_config, run
 
@@ -132,6 +133,8 @@ def test_ppo_stabilisers_reach_the_config_and_a_bad_clip_is_refused():
     assert (default.grad_clip, default.use_kl_loss, default.model_config["free_log_std"]) == (0.5, True, True)
     rllib = ppo("trainer.grad_clip=null", "trainer.use_kl_loss=false", "trainer.free_log_std=false")
     assert (rllib.grad_clip, rllib.use_kl_loss, rllib.model_config["free_log_std"]) == (None, False, False)
-    for bad in ("0", "-1", "fast"):
+    for bad in ("0", "-1"):
         with pytest.raises(ValueError, match=r"trainer\.grad_clip="):
             build(compose_config([*TINY, f"trainer.grad_clip={bad}"])).controller()
+    with pytest.raises(ConfigCompositionException, match=r"trainer\.grad_clip"):  # not a number: the schema's type
+        compose_config([*TINY, "trainer.grad_clip=fast"])

@@ -1,2 +1,6 @@
 # Controllers without offline training select this trainer.
-name: none
+# Every setting, its type and default: lbcx.trainers.NoTrainer (override here or on the command line,
+# e.g. trainer.epochs=20).
+defaults:
+  - none_schema
+  - _self_

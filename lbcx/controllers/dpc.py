@@ -32,15 +32,9 @@ from lbcx.building.physics import Building
 from lbcx.controllers.policy import PolicyLearner
 from lbcx.features import Features
 from lbcx.scenario import Observation, Scenario
+from lbcx.trainers import DPCTrainer
 
 log = logging.getLogger(__name__)
-
-#: Trainer defaults (conf/trainer/dpc.yaml overrides them).
-TRAINER_DEFAULTS: dict[str, Any] = {
-    "epochs": 100, "lr": 1e-3, "batch_days": 8, "val_every": 5, "checkpoint_every": 5,
-    "grad_clip": 10.0, "resume_from": None, "dtype": "float32", "lr_schedule": "constant",
-}
-
 
 # --- the policy -------------------------------------------------------------------------------
 class Policy(nn.Module):
@@ -120,7 +114,7 @@ def rollout(policy: nn.Module, batch: Batch, building: Building, features: Featu
 class DPC(PolicyLearner):
     """A policy trained by back-propagating the realised cost through the exact plant."""
 
-    trainer_defaults: ClassVar[dict[str, Any]] = TRAINER_DEFAULTS
+    trainer_schema: ClassVar[type] = DPCTrainer
 
     #: ``mid`` (default): start at the middle of the box; ``min_power``: output bias near minimum
     #: power (cheaper first epochs, not a lower final cost).

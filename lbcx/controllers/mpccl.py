@@ -44,14 +44,9 @@ from lbcx.controllers.mpcc import MPCC
 from lbcx.scenario import Scenario
 from lbcx.solvers.convex import build_convex_problem, solve_convex, sparse_values
 from lbcx.solvers.horizon import Plan, Window, padded, window
+from lbcx.trainers import MPCCLTrainer
 
 log = logging.getLogger(__name__)
-
-TRAINER_DEFAULTS: dict[str, Any] = {
-    "epochs": 9, "lr": 0.3, "batch_days": 8, "val_every": 2, "checkpoint_every": 1,
-    "resume_from": None, "tbptt": 96, "layer_solver": "Clarabel", "derivative": "lpgd", "lpgd_tau": 1e-2,
-}
-
 
 def terminal_window(hour: float, K: int, windows: int) -> int:
     """Window ``j`` of the horizon's end ``t + K`` (clipped to the end of the day)."""
@@ -110,8 +105,8 @@ def horizons(scenario: Scenario, building: phy.Building, K: int, windows: int) -
 class MPCCL(MPCC):
     """MPC-C plus a learned, time-windowed terminal cost."""
 
-    #: The trainer keys this learner reads (checked before any work starts).
-    trainer_defaults: ClassVar[dict[str, Any]] = TRAINER_DEFAULTS
+    #: The trainer settings this learner reads (checked before any work starts).
+    trainer_schema: ClassVar[type] = MPCCLTrainer
 
     #: K of training (the experiment's lookahead); ``horizon`` overrides it like for MPC-C.
     lookahead: int = 12
@@ -130,7 +125,7 @@ class MPCCL(MPCC):
             raise ValueError(f"controller.form={self.form!r}: expected linear or quadratic")
         if self.windows < 1:
             raise ValueError(f"controller.windows={self.windows}: must be >= 1")
-        self.cfg = training.trainer_config(self.trainer, TRAINER_DEFAULTS)
+        self.cfg = training.trainer_config(self.trainer, MPCCLTrainer)
         torch.manual_seed(self.seed)
         self.theta = torch.zeros(self.windows, N_ZONES, dtype=torch.float64, requires_grad=True)
         # q = softplus(q_raw) >= 0 keeps the quadratic form convex; starts near 0.

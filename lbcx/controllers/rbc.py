@@ -23,6 +23,7 @@ from tqdm.auto import tqdm
 from lbcx.building.physics import N_ZONES, Building
 from lbcx.programs import _minutes
 from lbcx.scenario import Observation, Scenario
+from lbcx.trainers import RBCGridTrainer
 
 
 def setpoint_profile(setpoints: Sequence[Sequence[Any]], times: pd.DatetimeIndex) -> np.ndarray:
@@ -56,8 +57,8 @@ class RBC:
     trainer: Mapping[str, Any] | None = None
     progress: bool = False
     name: str = "rbc"
-    #: The trainer keys it reads (the app refuses others): ``trainer=rbc_grid``'s grid.
-    trainer_defaults: ClassVar[dict[str, Any]] = {"grid": None}
+    #: The trainer it reads (the app refuses others): ``trainer=rbc_grid``'s grid.
+    trainer_schema: ClassVar[type] = RBCGridTrainer
     _sp_hi: np.ndarray | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:

@@ -16,6 +16,10 @@ The test evaluation runs the deterministic (mean) action of the trained
 policy through the same simulator as every other controller.  Curves,
 checkpoints (RLlib's own checkpoint directory plus the curve so far), best-of,
 resume and evaluation from a run id follow :mod:`lbcx.training`'s conventions.
+RLC keeps its own loop rather than :func:`lbcx.training.train` because RLlib's
+``Algorithm`` owns the optimiser, the samplers and a checkpoint directory that a
+state dict cannot hold, and its budget is iterations, environment steps or wall
+seconds rather than epochs.
 """
 
 from __future__ import annotations
@@ -38,38 +42,10 @@ from lbcx.building.physics import N_ACTIONS
 from lbcx.controllers.policy import PolicyLearner
 from lbcx.envs.building import unit_to_box
 from lbcx.scenario import Observation, Scenario
+from lbcx.trainers import PPOTrainer
 from lbcx.training import artifact_path, metrics, score
 
 log = logging.getLogger(__name__)
-
-TRAINER_DEFAULTS: dict[str, Any] = {
-    # budget: training stops at the first of these that is reached (null: no limit from it)
-    "iterations": 50, "env_steps": None, "wall_s": None,
-    # PPO
-    # Batches of 16 whole days (2 per environment of the default 1 x 8 sampling), minibatches of 2 days.
-    "lr": 5e-5, "train_batch_size": 4608, "minibatch_size": 576, "num_epochs": 10, "gamma": 0.99,
-    "lambda_": 0.95, "clip_param": 0.2, "entropy_coeff": 0.0, "vf_clip_param": 10.0,
-    # Stabilisers of continuous-control PPO (CleanRL's): the gradient's global norm clipped at
-    # grad_clip (null: RLlib's default, none), and one learned log std per action (free_log_std;
-    # false: RLlib's default, a log std output by the policy network per state).  use_kl_loss: PPO's
-    # adaptive KL penalty on top of the clipped objective (RLlib's default).  With grad_clip 0.5
-    # and free_log_std PPO comes far closer to OPT in the same training time than without them.
-    "grad_clip": 0.5, "use_kl_loss": True, "free_log_std": True,
-    # The Gaussian policy's initial log standard deviation in the [-1, 1] action space (null:
-    # RLlib's, about 0: std 1, so the first episodes act almost at random across the whole box;
-    # a smaller start such as -1 learns more slowly).
-    "init_log_std": None,
-    # PPO learns from reward_scale * (-stage cost): O(1) returns suit its value loss (clipped at
-    # vf_clip_param); a day's raw cost is O(1000).  Curves are logged in cost units.
-    "reward_scale": 0.01,
-    # scale-out: num_env_runners remote samplers (0: sample in the driver), num_envs_per_env_runner
-    # environments each, stepped as one gymnasium vector env (RLlib's per-step overhead, which
-    # dwarfs the environment's own step, is paid once per vector step): 1 x 8 samples about twice
-    # as many steps per second as 1 x 1.
-    "num_env_runners": 1, "num_envs_per_env_runner": 8, "ray_address": None, "num_cpus": None,
-    # tracking
-    "val_every": 5, "checkpoint_every": 5, "resume_from": None,
-}
 
 ENV_NAME = "lbcx_small_office"
 
@@ -138,7 +114,7 @@ def _env_creator(cfg: Mapping[str, Any]) -> gym.Env:
 class RLC(PolicyLearner):
     """A PPO policy; online, one forward pass of its mean action per step."""
 
-    trainer_defaults: ClassVar[dict[str, Any]] = TRAINER_DEFAULTS
+    trainer_schema: ClassVar[type] = PPOTrainer
 
     name: str = "rlc"
 
