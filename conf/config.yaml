@@ -43,10 +43,6 @@ mlflow:
   experiment: lbcx-${program.name}
 
 hydra:
-  callbacks:
-    # Creates the MLflow store once before parallel jobs write to it.
-    store:
-      _target_: lbcx.tracking.StoreInit
   run:
     dir: runs/hydra/${now:%Y-%m-%d}/${now:%H-%M-%S}-${hydra.job.override_dirname}
   sweep:

@@ -26,7 +26,6 @@ import mlflow
 import numpy as np
 import pandas as pd
 from filelock import FileLock, Timeout
-from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 from sqlalchemy import event
 from sqlalchemy.engine import Engine
@@ -173,13 +172,6 @@ def init_store(uri: str) -> None:
             with contextlib.closing(sqlite3.connect(path, timeout=SQLITE_BUSY_TIMEOUT_S)) as con:
                 con.execute("PRAGMA journal_mode=WAL")
         mlflow.MlflowClient().search_experiments(max_results=1)
-
-
-class StoreInit(Callback):
-    """Hydra callback: initialise the MLflow store before a multirun launches its jobs."""
-
-    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        init_store(str(config.mlflow.tracking_uri))
 
 
 def setup(cfg: DictConfig) -> None:
