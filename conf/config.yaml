@@ -27,12 +27,18 @@ threads: null
 # A run whose resolved config matches a FINISHED run in the store is skipped unless force=true;
 # a FAILED or killed learner's run is re-run from its last checkpoint.
 force: false
-# Set by conf/experiment/*.yaml: {controller: [lookaheads]} and {controller: {key: value}}.
+# Set by conf/experiment/*.yaml: {controller: [lookaheads]}, {controller: seeds} and
+# {controller: {key: value}}.
 grid: null
+seeds: null
 overrides_by_controller: null
 
+# Three disjoint splits (README, "Training, validation and test days"): learners train on July
+# less its last week, choose their checkpoint on that week, and every controller is scored once
+# on August.  The price file starts on 2020-07-01, so the held-out week comes out of July.
 days:
-  train: {start: "2020-07-01", end: "2020-07-31", limit: null, dates: null}
+  train: {start: "2020-07-01", end: "2020-07-24", limit: null, dates: null}
+  val: {start: "2020-07-25", end: "2020-07-31", limit: null, dates: null}
   test: {start: "2020-08-01", end: "2020-08-31", limit: null, dates: null}
   # A window of each day (tests use short days): first step and number of 5-minute steps.
   start_step: 0

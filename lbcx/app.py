@@ -27,7 +27,7 @@ from typing import Any
 
 import pandas as pd
 from hydra import compose, initialize_config_dir
-from hydra.utils import instantiate
+from hydra.utils import get_object, instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from lbcx import config as schema
@@ -144,16 +144,16 @@ class Experiment:
     cfg: DictConfig
     inputs: Inputs
     program: Program
-    train_days: list[pd.Timestamp]
-    test_days: list[pd.Timestamp]
+    #: The days of each split (``train``, ``val``, ``test``), disjoint.
+    days: dict[str, list[pd.Timestamp]]
 
     @property
     def building(self) -> Building:
         return self.inputs.building
 
     def scenario(self, split: str) -> Scenario:
-        days = self.train_days if split == "train" else self.test_days
-        return make_scenario(self.inputs, self.program, days, self.cfg.days.start_step, self.cfg.days.n_steps)
+        return make_scenario(self.inputs, self.program, self.days[split], self.cfg.days.start_step,
+                             self.cfg.days.n_steps)
 
     def controller(self, cfg: DictConfig | None = None) -> Any:
         # _partial_: the building is a frozen dataclass, not config; pass it at call time.
@@ -180,6 +180,18 @@ def _days(cfg: DictConfig, split: str, inputs: Inputs) -> list[pd.Timestamp]:
     return days
 
 
+def _disjoint(days: dict[str, list[pd.Timestamp]]) -> None:
+    """Refuse splits that share a day: a day seen in training or validation is no test of a learner."""
+    names = list(days)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            common = sorted(set(days[a]) & set(days[b]))
+            if common:
+                named = ", ".join(d.strftime("%Y-%m-%d") for d in common[:3]) + (", ..." if len(common) > 3 else "")
+                raise ConfigError(f"days.{a} and days.{b} overlap on {len(common)} day(s) ({named}): "
+                                  "the splits must be disjoint")
+
+
 def build(cfg: DictConfig) -> Experiment:
     """Validate the config and load every input."""
     validate(cfg)
@@ -187,7 +199,9 @@ def build(cfg: DictConfig) -> Experiment:
     params = OmegaConf.to_container(cfg.building.params, resolve=True)
     inputs = load_inputs(gains, cfg.data.exogenous_csv, params, cfg.data.dir)
     program = instantiate(cfg.program)
-    return Experiment(cfg, inputs, program, _days(cfg, "train", inputs), _days(cfg, "test", inputs))
+    days = {split: _days(cfg, split, inputs) for split in ("train", "val", "test")}
+    _disjoint(days)
+    return Experiment(cfg, inputs, program, days)
 
 
 def evaluate(exp: Experiment, controller: Any, scenario: Scenario) -> tuple[Rollout, pd.DataFrame]:
@@ -203,13 +217,14 @@ def evaluate(exp: Experiment, controller: Any, scenario: Scenario) -> tuple[Roll
 def run(cfg: DictConfig) -> pd.DataFrame:
     """One job: its controller's run, with OPT's first when the store has no baseline for it."""
     if not in_grid(cfg):
-        log.info("%s with lookahead=%s is not in this experiment's grid: skipped", cfg.controller.name, cfg.lookahead)
+        log.info("%s with lookahead=%s, seed=%s is not in this experiment's grid: skipped", cfg.controller.name,
+                 cfg.lookahead, cfg.seed)
         return pd.DataFrame(columns=["run_id", "controller", "program", "lookahead"])
     cfg = with_controller_overrides(cfg)
     exp = build(cfg)
     open_store(exp)
     preflight(exp)
-    key = tracking.baseline_key(cfg, exp.inputs.exogenous_sha256, exp.test_days)
+    key = tracking.baseline_key(cfg, exp.inputs.exogenous_sha256, exp.days["test"])
     # One OPT per baseline key, whoever needs it first: concurrent runs of the same setting wait for it.
     lock = tracking.store_lock(cfg.mlflow.tracking_uri, f"baseline-{key}")
     with tracking.held(lock, "the OPT baseline another run computes"):
@@ -221,7 +236,9 @@ def run(cfg: DictConfig) -> pd.DataFrame:
 
 
 def in_grid(cfg: DictConfig) -> bool:
-    """Whether this (controller, lookahead) belongs to the experiment's grid (always, without a grid)."""
+    """Whether this (controller, lookahead, seed) belongs to the experiment's grid (always, without one)."""
+    if cfg.get("seeds") and cfg.seed >= int(cfg.seeds.get(cfg.controller.name, 1)):
+        return False
     if not cfg.get("grid"):
         return True
     allowed = cfg.grid.get(cfg.controller.name)
@@ -301,14 +318,19 @@ class Job:
     tags: dict[str, Any] = field(default_factory=dict)
 
 
+def resolved(exp: Experiment, controller_cfg: DictConfig) -> tuple[dict[str, Any], dict[str, str], str]:
+    """The run's resolved config, the digests of the files it reads, and its key (tag ``config_hash``)."""
+    full = OmegaConf.to_container(exp.cfg, resolve=True)
+    full["controller"] = OmegaConf.to_container(controller_cfg, resolve=True)
+    inputs = tracking.input_digests(exp.inputs.exogenous_sha256, full["controller"])
+    return full, inputs, tracking.config_hash(full, inputs)
+
+
 def decide(exp: Experiment, controller_cfg: DictConfig, key: str) -> Job:
     """Key the run on its config and input files; find a FINISHED run to skip for, or an interrupted
     learner to resume (a killed one, left RUNNING, is marked KILLED)."""
     cfg = exp.cfg
-    full = OmegaConf.to_container(cfg, resolve=True)
-    full["controller"] = OmegaConf.to_container(controller_cfg, resolve=True)
-    inputs = tracking.input_digests(exp.inputs.exogenous_sha256, full["controller"])
-    h = tracking.config_hash(full, inputs)
+    full, inputs, h = resolved(exp, controller_cfg)
     job = Job(controller_cfg.name, f"{controller_cfg.name}-{cfg.program.name}-K{cfg.lookahead}", controller_cfg,
               full, inputs, h)
     prev = tracking.previous_runs(h)
@@ -325,19 +347,34 @@ def decide(exp: Experiment, controller_cfg: DictConfig, key: str) -> Job:
     job.tags = {"controller": job.name, "program": cfg.program.name, "lookahead": cfg.lookahead,
                 "git_commit": tracking.git_commit(), "baseline_key": key, "seed": cfg.seed, "config_hash": h,
                 **{f"input_sha256.{k}": v for k, v in inputs.items()}}
+    if hasattr(get_object(controller_cfg._target_), "fit"):  # where a learner chose its checkpoint
+        val = exp.days["val"]
+        job.tags["val_days"] = f"{val[0]:%Y-%m-%d}..{val[-1]:%Y-%m-%d} ({len(val)})"
     return job
 
 
 def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str, ref: float | None) -> dict[str, Any]:
-    """One tracked run: decide, fit (learners), evaluate on the test days, log; returns its summary row."""
-    job = decide(exp, controller_cfg, key)
-    if job.done is not None:
-        r = job.done
-        log.info("%s: already FINISHED in the store with the same config (run %s); skipping (force=true re-runs)",
-                 job.run_name, r["run_id"])
-        means = {k: r.get(f"metrics.{tracking.kpi_metric(k)}", float("nan")) for k in tracking.SUMMARY_KPIS}
-        return summary(r["run_id"], exp.cfg, job.name, r.get("metrics.test/rel_error_vs_opt", float("nan")), means,
-                       skipped=True)
+    """One tracked run, or the FINISHED run of the same config it is skipped for; its summary row.
+
+    Jobs of the same config (a deterministic controller in a ``seed`` sweep: the seed is not part of
+    its key) run one at a time: the later ones find the first's run and skip.
+    """
+    h = resolved(exp, controller_cfg)[2]
+    with tracking.held(tracking.store_lock(exp.cfg.mlflow.tracking_uri, f"run-{h}"),
+                       "an identical run another job is making"):
+        job = decide(exp, controller_cfg, key)
+        if job.done is None:
+            return make_run(exp, job, ref)
+    r = job.done
+    log.info("%s: already FINISHED in the store with the same config (run %s); skipping (force=true re-runs)",
+             job.run_name, r["run_id"])
+    means = {k: r.get(f"metrics.{tracking.kpi_metric(k)}", float("nan")) for k in tracking.SUMMARY_KPIS}
+    return summary(r["run_id"], exp.cfg, job.name, r.get("metrics.test/rel_error_vs_opt", float("nan")), means,
+                   skipped=True)
+
+
+def make_run(exp: Experiment, job: Job, ref: float | None) -> dict[str, Any]:
+    """Fit (learners), evaluate on the test days, log, inside a tracked run (FAILED if it raises)."""
     if job.resume is not None:
         log.info("%s: resuming the interrupted run %s from its last checkpoint", job.run_name, job.resume)
     with tracking.started(job.run_name, job.tags, job.full) as run_id:
@@ -357,10 +394,11 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str, ref: f
 
 
 def fit(exp: Experiment, controller: Any) -> float:
-    """Train a learner on the training days (validating on the test days); its seconds."""
+    """Train a learner on the training days, choosing its checkpoint on the validation days (never the
+    test days: they are touched once, by :func:`evaluate`); its seconds."""
     tic = time.perf_counter()
     if hasattr(controller, "fit"):
-        controller.fit(exp.scenario("train"), tracking.mlflow, val=exp.scenario("test"))
+        controller.fit(exp.scenario("train"), tracking.mlflow, val=exp.scenario("val"))
     return time.perf_counter() - tic
 
 

@@ -39,7 +39,11 @@ class DaySplit:
 
 @dataclass
 class Days:
+    """The three disjoint splits: learners train on ``train``, choose their checkpoint on ``val``;
+    every controller is scored once, on ``test``."""
+
     train: DaySplit = field(default_factory=DaySplit)
+    val: DaySplit = field(default_factory=DaySplit)
     test: DaySplit = field(default_factory=DaySplit)
     #: A window of each day (tests use short days): first step and number of 5-minute steps.
     start_step: int = 0
@@ -89,6 +93,9 @@ class LbcxConfig:
     #: An experiment's grid: the lookaheads each controller runs with; other (controller, lookahead)
     #: jobs of a sweep are skipped.  None: everything runs.
     grid: Any = None
+    #: An experiment's seeds per controller: a sweep's ``seed=s`` job of controller ``c`` runs only
+    #: if ``s < seeds[c]`` (1 for a controller it does not name).  None: every seed runs.
+    seeds: Any = None
     #: Per-controller config merged on top when that controller runs (e.g. smaller training budgets).
     overrides_by_controller: Any = None
     days: Days = field(default_factory=Days)

@@ -115,6 +115,8 @@ def config_hash(full: dict[str, Any], inputs: dict[str, str] | None = None) -> s
     trainer.pop("resume_from", None)  # a resumed run computes what the interrupted one would have
     parts["trainer"] = trainer
     if isinstance(parts.get("controller"), dict):
+        if "seed" not in parts["controller"]:  # a controller that takes no seed computes the same at every seed
+            parts.pop("seed", None)
         parts["controller"] = {k: v for k, v in parts["controller"].items() if k not in ("progress", "trainer")}
     return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
 

@@ -14,7 +14,8 @@ from hydra.errors import ConfigCompositionException, MissingConfigException
 from lbcx.app import ConfigError, build, compose_config, run
 
 ROOT = Path(__file__).resolve().parents[1]
-SHORT = ["days.test.limit=1", "days.train.limit=1", "days.start_step=120", "days.n_steps=24", "progress=false"]
+SHORT = ["days.test.limit=1", "days.train.limit=1", "days.val.limit=1", "days.start_step=120", "days.n_steps=24",
+         "progress=false"]
 
 
 def cfg_of(*overrides: str):
@@ -78,6 +79,10 @@ def test_data_group_picks_the_weather_file():
         (["controller=dpc", "trainer.lr=fast"], ConfigCompositionException, "trainer.lr"),
         (["controller=dpc", "trainer.epoch=3"], ConfigCompositionException, "trainer.epoch"),
         (["days.test.dates=[2020-08-05,2020-08-05]"], ConfigError, "days.test.dates: 2020-08-05 given more than once"),
+        (["days.val.start=2020-07-30", "days.val.end=2020-08-02"], ConfigError,
+         r"days.val and days.test overlap on 2 day\(s\) \(2020-08-01, 2020-08-02\): the splits must be"),
+        (["days.train.end=2020-07-26"], ConfigError, r"days.train and days.val overlap on 2 day\(s\) \(2020-07-25, "),
+        (["days.train.dates=[2020-08-09]"], ConfigError, r"days.train and days.test overlap on 1 day\(s\)"),
         (["days.start_step=280", "days.n_steps=20"], ConfigError,
          "days.start_step=280, days.n_steps=20: window does not fit a day of 288 steps"),
         (["controller=opt", "+controller.startz=[mid]"], ConfigError,
@@ -177,7 +182,7 @@ def test_failed_config_is_run_again(store):
 
 def _site_csv(inputs, folder: Path, warmer: float) -> Path:
     """31 July (a train day) and 1 August (a test day) of the generated inputs as a user CSV, ``warmer`` C hotter."""
-    df = inputs.exogenous.loc["2020-07-31":"2020-08-01"].copy()
+    df = inputs.exogenous.loc["2020-07-30":"2020-08-01"].copy()
     df["T_oa"] += warmer
     folder.mkdir()
     df.to_csv(folder / "weather.csv")
@@ -187,7 +192,8 @@ def _site_csv(inputs, folder: Path, warmer: float) -> Path:
 def test_runs_are_keyed_on_file_contents_not_names(store, tmp_path, inputs):
     """Two sites' weather files of the same name are two baselines; an edited replay schedule is a new run."""
     a, b = _site_csv(inputs, tmp_path / "site_a", 0.0), _site_csv(inputs, tmp_path / "site_b", 6.0)
-    base = [*SHORT, f"mlflow.tracking_uri={store}", "data=csv", "controller=constant", "days.train.start=2020-07-31"]
+    base = [*SHORT, f"mlflow.tracking_uri={store}", "data=csv", "controller=constant", "days.train.dates=[2020-07-30]",
+            "days.val.start=2020-07-31"]
     ra = run(cfg_of(*base, f"data.exogenous_csv={a}"))
     rb = run(cfg_of(*base, f"data.exogenous_csv={b}"))
     assert list(rb["controller"]) == ["opt", "constant"]  # site B's own OPT, not site A's
@@ -208,6 +214,25 @@ def test_runs_are_keyed_on_file_contents_not_names(store, tmp_path, inputs):
     assert edited["cost_mean"] != pytest.approx(first["cost_mean"], rel=1e-6)
     tags = mlflow.MlflowClient(store).get_run(edited["run_id"]).data.tags
     assert len(tags["input_sha256.controller.path"]) == 16
+
+
+def test_deterministic_controllers_run_once_across_seeds(store):
+    """The seed is no part of a run's key for a controller that takes none: seed=1 finds seed=0's run."""
+    cfg = [*SHORT, f"mlflow.tracking_uri={store}", "controller=constant", "baseline=false"]
+    first = run(cfg_of(*cfg, "seed=0")).iloc[0]
+    again = run(cfg_of(*cfg, "seed=1")).iloc[0]
+    assert again["skipped"] and again["run_id"] == first["run_id"]
+
+
+def test_experiment_seeds_select_the_jobs_of_a_sweep():
+    from omegaconf import OmegaConf
+
+    from lbcx.app import CONF_DIR, in_grid
+
+    assert OmegaConf.load(CONF_DIR / "experiment" / "paper.yaml").hydra.sweeper.params.seed == "0,1,2"
+    seeds = {c: [s for s in (0, 1, 2) if in_grid(cfg_of("+experiment=paper", f"controller={c}", "lookahead=3",
+                                                          f"seed={s}"))] for c in ("opt", "mpc", "dpc", "rlc")}
+    assert seeds == {"opt": [0], "mpc": [0], "dpc": [0, 1, 2], "rlc": [0, 1]}
 
 
 def test_a_bad_controller_setting_fails_before_the_baseline(store):

@@ -79,9 +79,9 @@ def test_same_seed_same_curve(short_tou, building):
     assert curves[0] == curves[1]
 
 
-TRAIN = ["controller=dpc", "lookahead=3", "days.train.limit=2", "days.test.limit=1", "days.start_step=120",
-         "days.n_steps=24", "controller.hidden=[16]", "trainer.val_every=1", "trainer.checkpoint_every=1",
-         "trainer.lr=1e-2", "baseline=false", "progress=false"]
+TRAIN = ["controller=dpc", "lookahead=3", "days.train.limit=2", "days.val.limit=1", "days.test.limit=1",
+         "days.start_step=120", "days.n_steps=24", "controller.hidden=[16]", "trainer.val_every=1",
+         "trainer.checkpoint_every=1", "trainer.lr=1e-2", "baseline=false", "progress=false"]
 
 
 def test_training_tracks_checkpoints_and_resumes(tmp_path, monkeypatch):
@@ -149,3 +149,25 @@ def test_settings_are_checked_against_the_trainer_schema_and_the_program_sizes(b
     with pytest.raises(ValueError, match=r"controller\.hidden_by_program has no entry for program 'pc'"):
         DPC(building, "pc", 3, hidden_by_program={"tou": [8]})
     assert DPC(building, "pc", 3, hidden_by_program={"pc": [4, 4]}).hidden_layers == [4, 4]
+
+
+def test_the_chosen_checkpoint_depends_on_the_validation_days_only(tmp_path, monkeypatch):
+    """Moving the test days (a planted change) moves neither the validation curve nor the checkpoint
+    kept for the test: the test days are touched once, by the final evaluation."""
+    monkeypatch.chdir(tmp_path)
+    kept = []
+    for i, day in enumerate(("2020-08-05", "2020-08-20")):
+        uri = f"sqlite:///{tmp_path}/s{i}/mlflow.db"
+        r = run(compose_config([*TRAIN, "trainer.epochs=3", f"days.test.dates=[{day}]",
+                                f"mlflow.tracking_uri={uri}"])).iloc[0]
+        client = mlflow.MlflowClient(uri)
+        val = [m.value for m in client.get_metric_history(r["run_id"], "val/cost_mean")]
+        best = torch.load(client.download_artifacts(r["run_id"], "checkpoints/best.pt", str(tmp_path / f"b{i}")),
+                          weights_only=True)
+        tags = client.get_run(r["run_id"]).data.tags
+        kept.append((val, best["epoch"], best["policy"], r["cost_mean"], tags["val_days"]))
+    (val0, epoch0, pol0, cost0, tag0), (val1, epoch1, pol1, cost1, tag1) = kept
+    assert len(val0) == 3 and val0 == val1 and epoch0 == epoch1
+    assert all(torch.equal(pol0[k], pol1[k]) for k in pol0)
+    assert cost0 != cost1  # the test itself did see other days
+    assert tag0 == tag1 == "2020-07-25..2020-07-25 (1)"

@@ -58,8 +58,8 @@ def test_layer_gradient_matches_finite_differences(hour_before_peak, building):
 
 
 # 10:00-14:00: the planner with K=6 (30 min) does not see the 12:00 peak coming; a terminal cost can tell it.
-TRAIN = ["controller=mpccl", "lookahead=6", "days.train.limit=2", "days.test.limit=1", "days.start_step=120",
-         "days.n_steps=48", "trainer.lr=1.0", "baseline=false", "progress=false"]
+TRAIN = ["controller=mpccl", "lookahead=6", "days.train.limit=2", "days.val.limit=1", "days.test.limit=1",
+         "days.start_step=120", "days.n_steps=48", "trainer.lr=1.0", "baseline=false", "progress=false"]
 
 
 @pytest.mark.slow

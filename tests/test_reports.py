@@ -29,11 +29,13 @@ def test_smoke_grid_then_report(tmp_path):
     expected = {(p, c, k) for p in ("tou", "rtp", "pc") for c, ks in
                 {"opt": [3], "rbc": [3], "mpc": [3, 6], "mpcc": [3, 6], "mpccl": [3], "dpc": [3], "rlc": [3]}.items()
                 for k in ks}
-    assert cells == expected and len(runs) == len(expected)  # parallel jobs lost nothing, off-grid cells skipped
+    # Parallel jobs lost nothing, off-grid cells were skipped, DPC ran its two seeds, the others one.
+    assert cells == expected and len(runs) == len(expected) + 3
+    assert sorted(runs.loc[runs["tags.controller"] == "dpc", "tags.seed"]) == ["0", "0", "0", "1", "1", "1"]
     # Re-launching the grid skips every finished run.
     again = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=1200)
     assert again.returncode == 0, again.stderr[-3000:]
-    assert len(mlflow.search_runs(search_all_experiments=True)) == len(expected)
+    assert len(mlflow.search_runs(search_all_experiments=True)) == len(expected) + 3
     # The report: every table and figure, non-empty, numbers equal to the runs' metrics.
     index = report(store, tmp_path / "reports")
     files = {p.name for p in (tmp_path / "reports").iterdir()}

@@ -8,8 +8,9 @@ from hydra.errors import ConfigCompositionException
 
 from lbcx.app import compose_config, run
 
-TINY = ["controller=rlc", "lookahead=3", "days.train.limit=2", "days.test.limit=1", "days.start_step=120",
-        "days.n_steps=24", "controller.hidden=[16]", "trainer.train_batch_size=96", "trainer.minibatch_size=48",
+TINY = ["controller=rlc", "lookahead=3", "days.train.limit=2", "days.val.limit=1", "days.test.limit=1",
+        "days.start_step=120", "days.n_steps=24", "controller.hidden=[16]", "trainer.train_batch_size=96",
+        "trainer.minibatch_size=48",
         "trainer.num_epochs=2", "trainer.val_every=1", "trainer.checkpoint_every=1", "trainer.num_env_runners=1",
         "trainer.num_envs_per_env_runner=1",
         "trainer.num_cpus=2", "baseline=false", "progress=false"]

@@ -17,10 +17,12 @@ TINY = ["days.test.limit=1", "days.start_step=120", "days.n_steps=12", "progress
 @pytest.mark.slow
 def test_plain_runs_and_a_multirun_started_together_into_a_new_store_all_finish(tmp_path):
     """Three plain runs and a two-job multirun open one brand-new sqlite store at once (they used to
-    race on MLflow's schema migrations); all need the same missing OPT baseline, computed once."""
+    race on MLflow's schema migrations); all need the same missing OPT baseline, computed once, and
+    the two identical RBC jobs (RBC takes no seed) make one run."""
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     env = {**os.environ, "MPLBACKEND": "Agg"}
-    jobs = [[*TINY, "controller=rbc", f"seed={i}", f"hydra.run.dir={tmp_path}/run{i}"] for i in range(3)]
+    jobs = [[*TINY, "controller=rbc", f"controller.band_width={w}", f"seed={i}", f"hydra.run.dir={tmp_path}/run{i}"]
+            for i, w in enumerate((0.4, 0.5, 0.6))]
     jobs.append(["-m", *TINY, "controller=rbc,constant", "seed=9", f"hydra.sweep.dir={tmp_path}/sweep"])
     procs = [subprocess.Popen([sys.executable, "run.py", *args, f"mlflow.tracking_uri={uri}"], cwd=ROOT, env=env,
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for args in jobs]
@@ -31,7 +33,7 @@ def test_plain_runs_and_a_multirun_started_together_into_a_new_store_all_finish(
     rows = con.execute("select r.name, r.status, m.value from runs r join latest_metrics m "
                        "on m.run_uuid = r.run_uuid and m.key = 'test/cost_mean'").fetchall()
     names = sorted(name for name, _, _ in rows)
-    assert names == ["constant-tou-K12", "opt-tou-K12", *["rbc-tou-K12"] * 4], rows
+    assert names == ["constant-tou-K12", "opt-tou-K12", *["rbc-tou-K12"] * 3], rows
     assert {status for _, status, _ in rows} == {"FINISHED"}
     mode = con.execute("pragma journal_mode").fetchone()[0]
     assert mode == "wal"

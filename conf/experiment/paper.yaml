@@ -1,7 +1,7 @@
 # @package _global_
 # The paper's whole grid (section 5): python run.py -m +experiment=paper
-# The sweep is the product program x controller x lookahead; `grid` keeps the paper's cells and
-# the others are skipped at once.  OPT and RBC do not depend on K: they run once per program.
+# The sweep is the product program x controller x lookahead x seed; `grid` keeps the paper's cells,
+# `seeds` the seeds of each controller, and the others are skipped at once.  OPT and RBC do not depend on K: they run once per program.
 grid:
   opt: [3]
   rbc: [3]
@@ -10,6 +10,12 @@ grid:
   mpccl: [3, 6, 12]
   dpc: [3, 6, 12, 24]
   rlc: [3, 6, 12, 24]
+# Independent training runs per cell: the learners several (their spread is part of the result),
+# the deterministic controllers one (their seed changes nothing).
+seeds:
+  dpc: 3
+  mpccl: 3
+  rlc: 2
 hydra:
   sweeper:
     # Controller outermost: every program's OPT comes first, so the other jobs find their baseline
@@ -18,3 +24,4 @@ hydra:
       controller: opt,rbc,mpc,mpcc,mpccl,dpc,rlc
       program: tou,rtp,pc
       lookahead: 3,6,12,24,36,48
+      seed: 0,1,2

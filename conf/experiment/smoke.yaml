@@ -2,6 +2,7 @@
 # Every code path of the paper grid on two short days, in minutes: python run.py -m +experiment=smoke
 days:
   train: {limit: 2}
+  val: {limit: 1}
   test: {limit: 2}
   start_step: 120
   n_steps: 24
@@ -13,6 +14,9 @@ grid:
   mpccl: [3]
   dpc: [3]
   rlc: [3]
+# Two seeds of DPC: the seed axis, and a deterministic controller's second seed skipped.
+seeds:
+  dpc: 2
 overrides_by_controller:
   dpc: {trainer: {epochs: 2}, controller: {hidden: [16]}}
   mpccl: {trainer: {epochs: 1}}
@@ -25,3 +29,4 @@ hydra:
       controller: opt,rbc,mpc,mpcc,mpccl,dpc,rlc
       program: tou,rtp,pc
       lookahead: 3,6
+      seed: 0,1

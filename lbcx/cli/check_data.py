@@ -20,7 +20,7 @@ from lbcx.simulate import simulate
 
 def main(overrides: list[str]) -> str:
     exp = build(compose_config(overrides))
-    sc = make_scenario(exp.inputs, exp.program, exp.train_days + exp.test_days)
+    sc = make_scenario(exp.inputs, exp.program, [d for split in exp.days.values() for d in split])
     occupied = sc.band_hi < 25.0
     lines = [f"exogenous file: {exp.inputs.exogenous_path.name}; {sc.n_days} days; "
              f"T_oa {sc.w[:, :, 0].min():.1f} to {sc.w[:, :, 0].max():.1f} C; "
