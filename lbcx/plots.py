@@ -55,7 +55,8 @@ def legend_below(ax, handles: list | None = None, labels: list[str] | None = Non
 def fig_rel_error(rel: pd.DataFrame):
     """Figure 7: relative error vs OPT against the lookahead, a panel per program.  K-dependent controllers
     are lines, each with its own colour, marker and line style; K-free ones (OPT at 0, RBC, ...) horizontal
-    levels; every one named in the panel's legend."""
+    levels; every one named in the panel's legend.  With ``rel_low``/``rel_high`` (the 95% interval over
+    seeds), a shaded band around each."""
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(PROGRAMS), figsize=(14, 4.8))
@@ -66,15 +67,23 @@ def fig_rel_error(rel: pd.DataFrame):
         for c in names:
             color = f"C{(ORDER.index(c) if c in ORDER else len(ORDER) + names.index(c)) % 10}"
             rows = d[d["controller"] == c]
+            banded = "rel_low" in rows and rows["rel_low"].notna().any()  # a 95% interval over seeds
             if c in K_FREE:
                 ax.axhline(float(rows["rel_error_vs_opt"].iloc[0]), color=color, ls=LEVELS[n_free % len(LEVELS)],
                            lw=1.5, label=c)
+                if banded:
+                    ax.axhspan(float(rows["rel_low"].iloc[0]), float(rows["rel_high"].iloc[0]), color=color,
+                               alpha=0.12, lw=0)
                 n_free += 1
             else:
                 rows = rows.sort_values("lookahead")
-                ax.plot(rows["lookahead"].astype(int).to_numpy(), rows["rel_error_vs_opt"].to_numpy(), color=color,
+                ks = rows["lookahead"].astype(int).to_numpy()
+                ax.plot(ks, rows["rel_error_vs_opt"].to_numpy(), color=color,
                         marker=MARKERS[n_k % len(MARKERS)], ls=LINESTYLES[n_k % len(LINESTYLES)], mfc="none",
                         ms=MARKER_SIZES[n_k % len(MARKER_SIZES)], mew=1.5, label=c)
+                if banded:
+                    ax.fill_between(ks, rows["rel_low"].to_numpy(float), rows["rel_high"].to_numpy(float),
+                                    color=color, alpha=0.15, lw=0)
                 n_k += 1
         ks = sorted(int(k) for k in d["lookahead"].dropna().unique())
         ax.set_xticks(ks)  # the lookaheads run (none: only K-free levels, whose x means nothing)

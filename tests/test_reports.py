@@ -45,21 +45,27 @@ def test_smoke_grid_then_report(tmp_path):
         assert name in files and (tmp_path / "reports" / name).stat().st_size > 0, name
     rel = pd.read_csv(tmp_path / "reports" / "rel_error.csv")
     by_id = runs.set_index("run_id")
-    for _, r in rel.iterrows():
-        assert r["cost_mean"] == pytest.approx(by_id.loc[r["run_id"], "metrics.test/cost_mean"])
-        assert r["rel_error_vs_opt"] == pytest.approx(by_id.loc[r["run_id"], "metrics.test/rel_error_vs_opt"])
+    for _, r in rel.iterrows():  # each cell: the mean over its seeds' runs
+        seeds = by_id.loc[r["run_ids"].split(",")]
+        assert r["cost_mean"] == pytest.approx(seeds["metrics.test/cost_mean"].mean())
+        assert r["rel_error_vs_opt"] == pytest.approx(seeds["metrics.test/rel_error_vs_opt"].mean())
+        assert r["seeds"] == (2 if r["controller"] == "dpc" else 1)
+    for name in ("comparisons.md", "paper_claims.md", "wins_tou.md"):
+        assert name in files
     text = index.read_text()
     assert "Missing runs of the paper grid" in text and "tou/mpc/K=48" in text  # named, not dropped
     assert "tou/mpc/K=3" not in missing_runs(load_runs(store))
 
 
 def _fake_run(program: str, controller: str, lookahead: int, key: str, cost: float, rel: float = 0.0,
-              artifacts: Path | None = None) -> str:
+              artifacts: Path | None = None, seed: int = 0, tags: dict | None = None,
+              metrics: dict | None = None) -> str:
     """A FINISHED run as run() logs it: tags, test metrics and, given a folder, its artifacts."""
     mlflow.set_experiment(f"lbcx-{program}")
     with mlflow.start_run() as r:
-        mlflow.set_tags({"controller": controller, "program": program, "lookahead": lookahead, "baseline_key": key})
-        mlflow.log_metrics({"test/cost_mean": cost, "test/rel_error_vs_opt": rel})
+        mlflow.set_tags({"controller": controller, "program": program, "lookahead": lookahead, "baseline_key": key,
+                         "seed": seed, **(tags or {})})
+        mlflow.log_metrics({"test/cost_mean": cost, "test/rel_error_vs_opt": rel, **(metrics or {})})
         if artifacts is not None:
             mlflow.log_artifacts(str(artifacts))
     return r.info.run_id
@@ -222,3 +228,48 @@ def test_hottest_day_legends_leave_the_data_clear_and_name_every_line(tmp_path, 
         labels = {t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()}
         assert labels >= {*(f"T_{z}" for z in range(1, 6)), "comfort band", *(f"m_{z}" for z in range(1, 6)),
                           "T_supply", "p_chiller", "p_fan", "p_total", "limit"}, name
+
+
+def _daily(folder: Path, costs) -> Path:
+    folder.mkdir(parents=True)
+    dates = [f"2020-08-{d + 1:02d}" for d in range(len(costs))]
+    pd.DataFrame({"date": dates, "cost": costs, "mean_T_oa": 30.0}).to_csv(folder / "daily.csv", index=False)
+    return folder
+
+
+def test_tables_carry_intervals_over_seeds_and_paired_days(tmp_path, monkeypatch):
+    """Three DPC seeds: mean and Student's t interval of their errors; DPC against OPT and MPC paired on
+    the same days; wins per day; the paper's DPC-3 claim checked from the store alone."""
+    from lbcx.cli.reports import tables
+
+    monkeypatch.chdir(tmp_path)  # the fake runs' artifacts (mlruns/) land here
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    opt = [800.0, 900.0, 1000.0, 1100.0, 1200.0]
+    _fake_run("tou", "opt", 12, "k", 1000.0, 0.0, _daily(tmp_path / "opt", opt))
+    _fake_run("tou", "mpc", 3, "k", 1100.0, 0.1, _daily(tmp_path / "mpc", [c * 1.1 for c in opt]))
+    for seed, rel in enumerate((0.01, 0.02, 0.03)):  # every day dearer than OPT by the seed's error
+        days = _daily(tmp_path / f"dpc{seed}", [c * (1 + rel) for c in opt])
+        _fake_run("tou", "dpc", 3, "k", 1000.0 * (1 + rel), rel, days, seed=seed,
+                  tags={"val_days": "2020-07-25..2020-07-31 (7)"}, metrics={"val/cost_mean": 1.0})
+    # A learner run made before the validation split (validated, no val_days tag) is left out.
+    old = _fake_run("tou", "dpc", 3, "k", 5.0, -0.5, seed=0, metrics={"val/cost_mean": 1.0})
+    runs = load_runs(store)
+    assert old not in set(runs["run_id"]) and "chose their checkpoint on the test days" in runs.attrs["left_out"][0]
+    made = tables(runs, tmp_path / "out")
+    dpc = made["rel_error"].set_index("controller").loc["dpc"]
+    # mean 0.02, s = 0.01, t(0.975, 2) = 4.302653: half-width 0.0248414
+    assert dpc["seeds"] == 3 and dpc["rel_error_vs_opt"] == pytest.approx(0.02)
+    assert (dpc["rel_low"], dpc["rel_high"]) == pytest.approx((0.02 - 0.0248414, 0.02 + 0.0248414), abs=1e-6)
+    assert dpc["rel_error (95% CI over seeds)"] == "0.0200 [-0.0048, 0.0448]"
+    cmp = made["comparisons"].set_index(["controller", "against"])
+    # The same ratio on every day: the paired interval has no width.
+    assert tuple(cmp.loc[("dpc", "opt"), ["rel_diff", "low", "high"]]) == pytest.approx((0.02, 0.02, 0.02))
+    assert cmp.loc[("dpc", "mpc-3"), "rel_diff"] == pytest.approx(1.02 / 1.1 - 1)
+    assert cmp.loc[("dpc", "opt"), "days"] == 5
+    w = made["wins_tou"].set_index("wins")
+    assert w.loc["opt", "dpc-3"] == 5 and w.loc["dpc-3", "mpc-3"] == 5 and w.loc["mpc-3", "opt"] == 0
+    claims = made["paper_claims"].set_index("claim")["this store"]
+    assert claims["DPC-3 is within a few percent (5%) of OPT on TOU."] == "reproduced"
+    assert claims["MPC's error falls as its lookahead grows (Figure 7)."] == "not enough runs"
+    assert "0.0200 [-0.0048, 0.0448]" in (tmp_path / "out" / "rel_error.md").read_text()

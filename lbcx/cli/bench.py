@@ -20,24 +20,24 @@ MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   one-off build time (MPC: including compiling its functions to C when
   ``data/compiled/`` does not hold them yet), and the relative error vs OPT on the same days (the
   paper's Figure 7).  ``--repeats N`` runs each cell N times: the median per-day time and its range.
-* ``dpc``: DPC trained on TOU with K=3 on the 31 July days: training wall time,
-  the learning curve (cost vs episodes and seconds), test relative error vs OPT
-  on August, seconds until validation came within 2% of OPT (target: <= 120 s),
-  online time per day.
+* ``dpc``: DPC trained on TOU with K=3 on the training days, its checkpoint chosen on
+  the validation days: training wall time, the learning curve (cost vs episodes and
+  seconds), test relative error vs OPT on August (target: within 2%), seconds until the
+  validation cost came within 2% of OPT's on the validation days, online time per day;
+  ``--seeds N`` trains N seeds and adds their mean and 95% interval.
 * ``mpccl``: MPC-CL layer time per call (forward, backward) for K <= 12, the
   projected epoch time, a training run (``--mpccl-epochs``, default 9) with its
   learning curve, and its test error beside OPT's, MPC-C's and MPC's at the same K
   and at K=48 (targets, K=12: training <= 1,200 s, within 1% of MPC K=48,
-  >= 15% below MPC K=12).
+  >= 15% below MPC K=12); ``--seeds N`` as for ``dpc``.
 * ``parallel``: a DPC run alone (TOU K=3, ``--parallel-epochs`` epochs) beside a two-job grid of
   the same runs (``run.py -m seed=...``, the default launcher), and that grid with each job forced to
   as many threads as the machine has cores: wall time of each command, training seconds per epoch
   of each run, and the grid's wall time over the run's alone (target: <= 1.25), interleaved
   ``--repeats`` times.
 * ``rlc``: environment steps per second, then PPO on TOU K=3 with the test error
-  after 15, 30 and 60 minutes of training (target: within 10% of OPT by 3,600 s):
-  that of the final policy, and that of the best validated one, which is what
-  ``run.py`` tests (validation runs on the test days, as the issue specifies).
+  after 15, 30 and 60 minutes of training (target: within 10% of OPT by 3,600 s) of
+  the policy best on the validation days, which is what ``run.py`` tests.
 """
 
 from __future__ import annotations
@@ -63,6 +63,7 @@ from lbcx.controllers.opt import OPT
 from lbcx.paper import TRAIN_S, paper_test_s
 from lbcx.simulate import simulate
 from lbcx.solvers.nlp import build_day_problem
+from lbcx.stats import fmt, seed_interval
 from lbcx.training import score
 
 SECTIONS = ("opt", "sim", "mpc", "dpc", "parallel", "mpccl", "rlc")
@@ -168,32 +169,52 @@ def bench_mpc(programs: list[str], days: int, lookaheads: list[int],
 DPC_BENCH = ("trainer.lr=2e-3", "trainer.batch_days=8")
 
 
-def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 70,
-              overrides: tuple[str, ...] = DPC_BENCH) -> list[dict[str, Any]]:
-    """Train DPC on the 31 July days, test on August: curve, wall time, relative error vs OPT."""
+def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 70, overrides: tuple[str, ...] = DPC_BENCH,
+              seeds: int = 1) -> list[dict[str, Any]]:
+    """Train DPC on the training days, choose its checkpoint on the validation days, test on August:
+    curve, wall time, relative error vs OPT; one row per seed, then their mean and 95% interval."""
     from lbcx.controllers.dpc import DPC
 
-    exp = build(compose_config([f"program={program}", f"lookahead={K}", "progress=false", "controller=dpc",
-                                f"trainer.epochs={epochs}", *overrides]))
-    train, test = exp.scenario("train"), exp.scenario("test")
-    opt_cost = simulate(OPT(exp.building, progress=False), test, exp.building, workers=2).daily_cost.mean()
-    dpc = exp.controller()
-    assert isinstance(dpc, DPC)
-    tic = time.perf_counter()
-    dpc.fit(train, None, val=test)
-    train_s = time.perf_counter() - tic
-    r = simulate(dpc, test, exp.building, K)
-    curve = pd.DataFrame(dpc.history)
-    print("DPC learning curve (episodes = training days seen):")
-    print(curve[[c for c in ("epoch", "episodes", "wall_s", "train/cost_mean", "val/cost_mean") if c in curve]]
-          .iloc[:: max(1, len(curve) // 12)].to_string(index=False), flush=True)
-    rel = (r.daily_cost.mean() - opt_cost) / opt_cost
-    hit = curve[(curve.get("val/cost_mean", pd.Series(dtype=float)) - opt_cost) / opt_cost <= 0.02]
-    return [{"bench": f"DPC {program}", "variant": f"K={K}, {epochs} epochs", "train_s": round(train_s, 1),
-             "paper_train_s": 3890.5, "target_train_s": 120.0, "s_per_day": round(r.controller_time_s / test.n_days, 4),
-             "paper_s_per_day": paper_test_s("dpc", None, program), "rel_error_vs_opt": round(float(rel), 4),
-             "target_rel_error": 0.02,
-             "s_to_within_2pct": round(float(hit["wall_s"].iloc[0]), 1) if len(hit) else float("nan")}]
+    def experiment(seed: int) -> Any:
+        return build(compose_config([f"program={program}", f"lookahead={K}", "progress=false", "controller=dpc",
+                                     f"trainer.epochs={epochs}", f"seed={seed}", *overrides]))
+
+    exp = experiment(0)
+    train, val, test = (exp.scenario(s) for s in ("train", "val", "test"))
+    opt_cost, opt_val = (simulate(OPT(exp.building, progress=False), sc, exp.building, workers=2).daily_cost.mean()
+                         for sc in (test, val))
+    rows = []
+    for seed in range(seeds):
+        dpc = experiment(seed).controller()
+        assert isinstance(dpc, DPC)
+        tic = time.perf_counter()
+        dpc.fit(train, None, val=val)
+        train_s = time.perf_counter() - tic
+        r = simulate(dpc, test, exp.building, K)
+        curve = pd.DataFrame(dpc.history)
+        print(f"DPC learning curve, seed {seed} (episodes = training days seen):")
+        print(curve[[c for c in ("epoch", "episodes", "wall_s", "train/cost_mean", "val/cost_mean") if c in curve]]
+              .iloc[:: max(1, len(curve) // 12)].to_string(index=False), flush=True)
+        hit = curve[(curve.get("val/cost_mean", pd.Series(dtype=float)) - opt_val) / opt_val <= 0.02]
+        rows.append({"bench": f"DPC {program}", "variant": f"K={K}, {epochs} epochs, seed {seed}",
+                     "train_s": round(train_s, 1), "paper_train_s": 3890.5, "target_train_s": 120.0,
+                     "s_per_day": round(r.controller_time_s / test.n_days, 4),
+                     "paper_s_per_day": paper_test_s("dpc", None, program),
+                     "rel_error_vs_opt": round(float(r.daily_cost.mean() / opt_cost - 1), 4), "target_rel_error": 0.02,
+                     # the first validation within 2% of OPT on the validation days
+                     "s_to_within_2pct_val": round(float(hit["wall_s"].iloc[0]), 1) if len(hit) else float("nan")})
+        print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
+    return rows + over_seeds(rows, ("rel_error_vs_opt", "train_s"))
+
+
+def over_seeds(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> list[dict[str, Any]]:
+    """One row: each of ``keys`` as the mean and 95% interval over the seeds' rows (none for one seed)."""
+    if len(rows) < 2:
+        return []
+    summary: dict[str, Any] = {"bench": rows[0]["bench"], "variant": f"over {len(rows)} seeds: mean [95% interval]"}
+    for key in keys:
+        summary[key] = fmt(*seed_interval([r[key] for r in rows])[:3], 4)
+    return [summary]
 
 
 def _run_py(args: list[str], store: str) -> float:
@@ -241,56 +262,78 @@ def bench_parallel(epochs: int = 6, repeats: int = 1) -> list[dict[str, Any]]:
 MPCCL_TARGETS = {"train_s": 1200.0, "vs_mpc48": 0.01, "below_mpc12": 0.15}
 
 
-def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8) -> list[dict[str, Any]]:
+def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8, seeds: int = 1) -> list[dict[str, Any]]:
     """MPC-CL on TOU: where a training step's time goes, then a training run per K.
 
-    Per layer call (31 days in one batch): forward solve and backward (diffcp's
+    Per layer call (all training days in one batch): forward solve and backward (diffcp's
     lpgd: two tilted re-solves); the torch plant's share is small (see the
-    ``dpc`` section).  Then ``epochs`` epochs over the July days in batches of
+    ``dpc`` section).  Then ``epochs`` epochs over the training days in batches of
     ``batch_days`` with the trainer's defaults, the learning curve (episodes,
-    seconds, validation cost on the August days), and the test cost against
-    OPT, MPC-C and MPC at the same K and at K=48.
+    seconds, validation cost on the validation days), and the test cost against
+    OPT, MPC-C and MPC at the same K and at K=48; ``seeds`` training runs per K,
+    then their mean and 95% interval.
     """
+
+    rows: list[dict[str, Any]] = []
+    for K in lookaheads:
+        k_rows = []
+        for seed in range(seeds):
+            k_rows.append(_mpccl_run(K, epochs, batch_days, seed))
+            print(pd.DataFrame(k_rows[-1:]).to_string(index=False), flush=True)
+        rows += k_rows + over_seeds(k_rows, ("vs_mpc48", "below_mpc_same_K", "train_s"))
+    return rows
+
+
+def _mpccl_run(K: int, epochs: int, batch_days: int, seed: int) -> dict[str, Any]:
+    """One MPC-CL training run at ``K`` and its test against OPT, MPC and MPC-C (the baselines once per K)."""
     from lbcx.controllers.mpccl import horizons
 
-    rows = []
-    for K in lookaheads:
-        exp = build(compose_config(["program=tou", f"lookahead={K}", "progress=false", "controller=mpccl",
-                                    f"trainer.epochs={epochs}", f"trainer.batch_days={batch_days}"]))
-        train, test = exp.scenario("train"), exp.scenario("test")
-        ctrl = exp.controller()
-        h = horizons(train, exp.building, K, ctrl.windows)
-        probe = h.days(np.arange(train.n_days))
-        probe = type(probe)(**{**probe.__dict__, "w": probe.w[:, 144:147]})  # three steps of every day
-        tic = time.perf_counter()
-        cost = ctrl.rollout(probe)
-        fwd = (time.perf_counter() - tic) / 3
-        tic = time.perf_counter()
-        cost.mean().backward()
-        bwd = (time.perf_counter() - tic) / 3
-        ctrl.optimizer.zero_grad()
-        tic = time.perf_counter()
-        ctrl.fit(train, None, val=test)
-        train_s = time.perf_counter() - tic
-        curve = pd.DataFrame(ctrl.history)
-        print(f"MPC-CL K={K} learning curve (episodes = training days seen):")
-        print(curve[["epoch", "episodes", "wall_s", "train/cost_mean", "val/cost_mean"]].to_string(index=False))
+    exp = build(compose_config(["program=tou", f"lookahead={K}", "progress=false", "controller=mpccl",
+                                f"trainer.epochs={epochs}", f"trainer.batch_days={batch_days}", f"seed={seed}"]))
+    train, val, test = (exp.scenario(s) for s in ("train", "val", "test"))
+    ctrl = exp.controller()
+    h = horizons(train, exp.building, K, ctrl.windows)
+    probe = h.days(np.arange(train.n_days))
+    probe = type(probe)(**{**probe.__dict__, "w": probe.w[:, 144:147]})  # three steps of every day
+    tic = time.perf_counter()
+    cost = ctrl.rollout(probe)
+    fwd = (time.perf_counter() - tic) / 3
+    tic = time.perf_counter()
+    cost.mean().backward()
+    bwd = (time.perf_counter() - tic) / 3
+    ctrl.optimizer.zero_grad()
+    tic = time.perf_counter()
+    ctrl.fit(train, None, val=val)
+    train_s = time.perf_counter() - tic
+    curve = pd.DataFrame(ctrl.history)
+    print(f"MPC-CL K={K}, seed {seed}: learning curve (episodes = training days seen):")
+    print(curve[["epoch", "episodes", "wall_s", "train/cost_mean", "val/cost_mean"]].to_string(index=False))
 
-        b = exp.building
-        runs = {"mpccl": (ctrl, K), "opt": (OPT(b, progress=False), K), "mpcc": (MPCC(b), K), "mpc": (MPC(b), K),
-                "mpc48": (MPC(b), 48), "mpcc48": (MPCC(b), 48)}
-        costs = {k: float(simulate(c, test, b, la, workers=2).daily_cost.mean()) for k, (c, la) in runs.items()}
-        rows.append({"bench": "MPC-CL tou", "variant": f"K={K}, {epochs} epochs x {batch_days}-day batches",
-                     "layer_fwd_s_per_call_31_days": round(fwd, 3), "layer_bwd_s_per_call_31_days": round(bwd, 3),
-                     "epoch_s_projected_31x288": round((fwd + bwd) * 288, 0), "train_s": round(train_s, 1),
-                     **{f"target_{k}": v if K == 12 else float("nan") for k, v in MPCCL_TARGETS.items()},
-                     "paper_train_s": TRAIN_S.get(("mpccl", K), {}).get("tou", float("nan")),
-                     **{f"rel_error_vs_opt_{k}": round(v / costs["opt"] - 1, 4)
-                        for k, v in costs.items() if k != "opt"},
-                     "vs_mpc48": round(costs["mpccl"] / costs["mpc48"] - 1, 4),
-                     "below_mpc_same_K": round(1 - costs["mpccl"] / costs["mpc"], 4)})
-        print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
-    return rows
+    b = exp.building
+    costs = {"mpccl": float(simulate(ctrl, test, b, K, workers=2).daily_cost.mean()), **_baselines(b, test, K)}
+    return {"bench": "MPC-CL tou", "variant": f"K={K}, {epochs} epochs x {batch_days}-day batches, seed {seed}",
+            "layer_fwd_s_per_call_all_days": round(fwd, 3), "layer_bwd_s_per_call_all_days": round(bwd, 3),
+            "epoch_s_projected_288_steps": round((fwd + bwd) * 288, 0), "train_s": round(train_s, 1),
+            **{f"target_{k}": v if K == 12 else float("nan") for k, v in MPCCL_TARGETS.items()},
+            "paper_train_s": TRAIN_S.get(("mpccl", K), {}).get("tou", float("nan")),
+            **{f"rel_error_vs_opt_{k}": round(v / costs["opt"] - 1, 4) for k, v in costs.items() if k != "opt"},
+            "vs_mpc48": round(costs["mpccl"] / costs["mpc48"] - 1, 4),
+            "below_mpc_same_K": round(1 - costs["mpccl"] / costs["mpc"], 4)}
+
+
+#: Mean test costs of the baselines, per (K, test days), computed once per process.
+_BASELINES: dict[tuple[int, tuple[Any, ...]], dict[str, float]] = {}
+
+
+def _baselines(building: Any, test: Any, K: int) -> dict[str, float]:
+    """Mean test costs of OPT, MPC and MPC-C at ``K`` and 48 on ``test``'s days (once per process)."""
+    key = (K, tuple(test.days))
+    if key not in _BASELINES:
+        runs = {"opt": (OPT(building, progress=False), K), "mpcc": (MPCC(building), K), "mpc": (MPC(building), K),
+                "mpc48": (MPC(building), 48), "mpcc48": (MPCC(building), 48)}
+        _BASELINES[key] = {k: float(simulate(c, test, building, la, workers=2).daily_cost.mean())
+                           for k, (c, la) in runs.items()}
+    return _BASELINES[key]
 
 
 #: The RLC benchmark's PPO settings: lr 3e-4 (its choice: docs/decisions.md) with
@@ -309,7 +352,7 @@ def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3,
 
     exp = build(compose_config([f"program={program}", f"lookahead={K}", "progress=false", "controller=rlc",
                                 "trainer.iterations=null", *RLC_BENCH, *overrides]))
-    train, test = exp.scenario("train"), exp.scenario("test")
+    train, val, test = (exp.scenario(s) for s in ("train", "val", "test"))
     env = SmallOfficeEnv(lookahead=K, scenario=train, building=exp.building)
     env.reset(seed=0)
     rng, n, tic = np.random.default_rng(0), 0, time.perf_counter()
@@ -324,18 +367,17 @@ def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3,
     rows = []
     for m in sorted(minutes):
         rlc.cfg["wall_s"] = 60.0 * m  # cumulative: a second fit() continues to the larger budget
-        # As run.py trains: validation on the test days every val_every iterations and at the last,
-        # the best policy kept for the test.  So the last validation is the test cost of the final
-        # policy, and the test of the kept one is the best validation (chosen on the test days).
-        rlc.fit(train, None, val=test)
+        # As run.py trains: validation on the validation days every val_every iterations and at the
+        # last, the best-validated policy kept and tested on the test days.
+        rlc.fit(train, None, val=val)
         last = rlc.history[-1]
-        final, best = last["val/cost_mean"], score(rlc.history, by_val=True)
+        tested = simulate(rlc, test, exp.building, K).daily_cost.mean()
         variant = ", ".join([f"K={K}, {m:g} min", *overrides])
         rows.append({"bench": f"RLC {program}", "variant": variant, "train_s": round(last["wall_s"], 0),
                      "iterations": len(rlc.history), "env_steps": int(last["env_steps"]),
                      "ppo_env_steps_per_s": round(last["env_steps"] / last["wall_s"]),
-                     "env_steps_per_s": round(env_sps), "rel_error_vs_opt": round(float(final / opt_cost - 1), 4),
-                     "best_val_rel_error": round(float(best / opt_cost - 1), 4),
+                     "env_steps_per_s": round(env_sps), "rel_error_vs_opt": round(float(tested / opt_cost - 1), 4),
+                     "best_val_cost": round(float(score(rlc.history, by_val=True)), 2),
                      "target_rel_error": 0.10, "paper_rel_error": 0.101, "paper_train_s": 14400.0})
         print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
     rlc.close()
@@ -382,6 +424,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
                              "parallel section: interleaved rounds")
     parser.add_argument("--mpccl-epochs", type=int, default=9)
     parser.add_argument("--dpc-epochs", type=int, default=70)
+    parser.add_argument("--seeds", type=int, default=1,
+                        help="dpc and mpccl sections: training runs per setting (then their mean and 95%% interval)")
     parser.add_argument("--parallel-epochs", type=int, default=6, help="parallel section: DPC epochs per run")
     parser.add_argument("--rlc-minutes", nargs="*", type=float, default=[15, 30, 60],
                         help="RLC wall-clock training milestones (minutes)")
@@ -402,11 +446,12 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     if "mpc" in sections:
         rows += bench_mpc(args.programs, args.days, args.lookaheads, tuple(args.mpc), args.repeats)
     if "dpc" in sections:
-        rows += bench_dpc(epochs=args.dpc_epochs)
+        rows += bench_dpc(epochs=args.dpc_epochs, seeds=args.seeds)
     if "parallel" in sections:
         rows += bench_parallel(args.parallel_epochs, args.repeats)
     if "mpccl" in sections:
-        rows += bench_mpccl([k for k in args.lookaheads if k <= 12] or [3], epochs=args.mpccl_epochs)
+        rows += bench_mpccl([k for k in args.lookaheads if k <= 12] or [3], epochs=args.mpccl_epochs,
+                            seeds=args.seeds)
     if "rlc" in sections:
         rows += bench_rlc(args.rlc_minutes, overrides=tuple(args.rlc_override))
     rows.append({"bench": "machine", "variant": "reference workload, after",

@@ -3,15 +3,23 @@
     python -m lbcx.cli.reports [tables] [figures] [--store sqlite:///runs/mlflow.db] [--out runs/reports]
 
 Reads only finished runs (``mlflow.search_runs`` plus their artifacts), keeps
-the newest run per (program, controller, lookahead), one per (program,
+the newest run per (program, controller, lookahead, seed), one cell per (program,
 controller) for the controllers that do not use the lookahead (``K_FREE``: their
 tables show none), and writes to ``--out``:
 
 * ``table2_time.{md,csv}``: training and per-day test time per controller and
-  lookahead, per program, beside the paper's Table 2;
+  lookahead, per program, beside the paper's Table 2 (means over seeds);
 * ``rel_error.{md,csv}`` and ``fig7_rel_error_vs_lookahead.png``: relative
-  error vs OPT against the lookahead, one panel per program (Figure 7);
-* ``best_of_kind.{md,csv}`` and ``fig8_best_of_kind.png`` (Figure 8);
+  error vs OPT against the lookahead, one panel per program (Figure 7): the mean
+  over seeds, its 95% interval and the number of seeds;
+* ``best_of_kind.{md,csv}`` and ``fig8_best_of_kind.png`` (Figure 8, bars with
+  seaborn's 95% interval over seeds);
+* ``comparisons.{md,csv}``: each cell against OPT, against MPC at the same K and
+  (MPC-CL) against MPC-48, paired on the test days, with a bootstrap interval;
+* ``wins_<program>.{md,csv}``: on how many test days each controller (at its best
+  lookahead) costs less than each other one;
+* ``paper_claims.{md,csv}``: the paper's findings, each reproduced, not
+  reproduced or lacking runs here, with its evidence;
 * ``fig13_cost_vs_online_time.png``: mean cost against online time per day, TOU;
 * ``fig5_6_learning_curves.png``: DPC, RLC and MPC-CL training cost against
   episodes and against wall time, log axes, mean and band over lookaheads;
@@ -36,8 +44,10 @@ import mlflow
 import numpy as np
 import pandas as pd
 
+from lbcx.cli.compare import daily_costs, find_cell, paper_claims, table_comparisons, table_wins
 from lbcx.paper import TEST_S, TRAIN_S
 from lbcx.plots import K_FREE, PROGRAMS, fig_hottest_day, fig_rel_error, headless, save
+from lbcx.stats import fmt, seed_interval
 
 log = logging.getLogger(__name__)
 
@@ -55,7 +65,7 @@ def paper_grid() -> dict[str, list[int]]:
 
 
 def load_runs(store: str) -> pd.DataFrame:
-    """Newest FINISHED run per (program, controller, lookahead) in every ``lbcx-*`` experiment, of one
+    """Newest FINISHED run per (program, controller, lookahead, seed) in every ``lbcx-*`` experiment, of one
     setting per program: the building, data and days (tag ``baseline_key``) with the most
     (controller, lookahead) cells, ties to the newest.  A one-day run on another site beside the paper
     grid (with the OPT run it brings along, which is newer than the grid's) is left out, and said to
@@ -76,9 +86,10 @@ def load_runs(store: str) -> pd.DataFrame:
     if runs.empty:
         return runs
     runs = runs.rename(columns={"tags.controller": "controller", "tags.program": "program"})
+    runs, left_out = _without_test_selected(runs)
     runs["lookahead"] = runs["tags.lookahead"].astype(int).astype("Int64").mask(runs["controller"].isin(K_FREE))
     key = runs["tags.baseline_key"] if "tags.baseline_key" in runs else pd.Series("", index=runs.index)
-    keep, left_out = pd.Series(True, index=runs.index), []
+    keep = pd.Series(True, index=runs.index)
     for prog, grp in runs.groupby("program", sort=True):  # newest first within each program
         cells = grp.assign(key=key[grp.index]).drop_duplicates(["key", "controller", "lookahead"])
         counts = cells["key"].value_counts(sort=False)  # keys in order of first (newest) appearance
@@ -88,9 +99,24 @@ def load_runs(store: str) -> pd.DataFrame:
         if len(other):
             left_out.append(f"{prog}: {len(other)} finished run(s) of another building, data or days than the "
                             f"{counts[ref]} cells of baseline_key {ref}: {', '.join(runs.loc[other, 'run_id'])}")
-    out = runs[keep].drop_duplicates(["program", "controller", "lookahead"]).reset_index(drop=True)
+    runs["seed"] = runs["tags.seed"].fillna(0).astype(int) if "tags.seed" in runs else 0
+    out = runs[keep].drop_duplicates(["program", "controller", "lookahead", "seed"]).reset_index(drop=True)
     out.attrs["left_out"] = left_out
     return out
+
+
+def _without_test_selected(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
+    """Leave out learner runs that validated on their test days (made before the validation split:
+    a learning curve, ``val/cost_mean``, but no tag ``val_days``), and say so."""
+    none = pd.Series(False, index=runs.index)
+    validated = runs["metrics.val/cost_mean"].notna() if "metrics.val/cost_mean" in runs else none
+    tagged = runs["tags.val_days"].notna() if "tags.val_days" in runs else none
+    old = runs.index[validated & ~tagged]
+    if not len(old):
+        return runs, []
+    note = (f"{len(old)} learner run(s) that chose their checkpoint on the test days (before days.val): "
+            f"{', '.join(runs.loc[old, 'run_id'])}")
+    return runs.drop(index=old), [note]
 
 
 def _metric(runs: pd.DataFrame, name: str) -> pd.Series:
@@ -109,8 +135,8 @@ def table_time(runs: pd.DataFrame) -> pd.DataFrame:
             r = grp[grp["program"] == prog]
             train = _metric(r, "train/time_s")
             test = _metric(r, "test/time_per_day_s")
-            row[f"{prog}_train_s"] = float(train.iloc[0]) if len(r) else np.nan
-            row[f"{prog}_test_s"] = float(test.iloc[0]) if len(r) else np.nan
+            row[f"{prog}_train_s"] = float(train.mean()) if len(r) else np.nan
+            row[f"{prog}_test_s"] = float(test.mean()) if len(r) else np.nan
             row[f"{prog}_paper_train_s"] = TRAIN_S.get(key, {}).get(prog, np.nan)
             row[f"{prog}_paper_test_s"] = TEST_S.get(key, {}).get(prog, np.nan)
         rows.append(row)
@@ -121,13 +147,25 @@ def table_time(runs: pd.DataFrame) -> pd.DataFrame:
 
 
 def table_rel_error(runs: pd.DataFrame) -> pd.DataFrame:
-    """Relative error vs OPT per program, controller and lookahead (Figure 7's numbers)."""
-    out = runs[["program", "controller", "lookahead"]].copy()
-    out["rel_error_vs_opt"] = _metric(runs, "test/rel_error_vs_opt").to_numpy()
-    out["cost_mean"] = _metric(runs, "test/cost_mean").to_numpy()
-    out["time_per_day_s"] = _metric(runs, "test/time_per_day_s").to_numpy()
-    out["run_id"] = runs["run_id"].to_numpy()
-    return out.sort_values(["program", "controller", "lookahead"]).reset_index(drop=True)
+    """Relative error vs OPT per program, controller and lookahead (Figure 7's numbers): the mean over
+    the cell's seeds, its 95% interval (``rel_low``, ``rel_high``; none for one seed) and ``seeds``;
+    ``run_id`` is the newest seed's run, ``run_ids`` all of them."""
+    per_run = runs[["program", "controller", "lookahead", "run_id"]].assign(
+        rel=_metric(runs, "test/rel_error_vs_opt").to_numpy(), cost=_metric(runs, "test/cost_mean").to_numpy(),
+        tpd=_metric(runs, "test/time_per_day_s").to_numpy())
+    rows = []
+    for (prog, ctrl, k), g in per_run.groupby(["program", "controller", "lookahead"], dropna=False, sort=True):
+        mean, low, high, n = seed_interval(g["rel"])
+        rows.append({"program": prog, "controller": ctrl, "lookahead": k, "rel_error_vs_opt": mean,
+                     "rel_low": low, "rel_high": high, "seeds": n,
+                     "rel_error (95% CI over seeds)": fmt(mean, low, high, 4), "cost_mean": g["cost"].mean(),
+                     "time_per_day_s": g["tpd"].mean(), "run_id": g["run_id"].iloc[0],
+                     "run_ids": ",".join(g["run_id"])})
+    out = pd.DataFrame(rows, columns=["program", "controller", "lookahead", "rel_error_vs_opt", "rel_low", "rel_high",
+                                      "seeds", "rel_error (95% CI over seeds)", "cost_mean", "time_per_day_s",
+                                      "run_id", "run_ids"])
+    out["lookahead"] = out["lookahead"].astype("Int64")
+    return out.reset_index(drop=True)
 
 
 def table_best(rel: pd.DataFrame) -> pd.DataFrame:
@@ -161,7 +199,14 @@ def _write(df: pd.DataFrame, out: Path, stem: str) -> list[str]:
 def tables(runs: pd.DataFrame, out: Path) -> dict[str, pd.DataFrame]:
     out.mkdir(parents=True, exist_ok=True)
     rel = table_rel_error(runs)
-    result = {"table2_time": table_time(runs), "rel_error": rel, "best_of_kind": table_best(rel)}
+    best = table_best(rel)
+    daily = daily_costs(rel)
+    result = {"table2_time": table_time(runs), "rel_error": rel, "best_of_kind": best,
+              "comparisons": table_comparisons(rel, daily)}
+    for prog in PROGRAMS:
+        if (best["program"] == prog).any() and find_cell(daily, prog, "opt") is not None:
+            result[f"wins_{prog}"] = table_wins(best, daily, prog)
+    result["paper_claims"] = paper_claims(rel, daily)
     for stem, df in result.items():
         _write(df, out, stem)
     return result
@@ -173,7 +218,7 @@ def figures(runs: pd.DataFrame, out: Path) -> list[str]:
     out.mkdir(parents=True, exist_ok=True)
     rel = table_rel_error(runs)
     best = table_best(rel)
-    drawn = {"fig7_rel_error_vs_lookahead.png": fig_rel_error(rel), "fig8_best_of_kind.png": _fig_best(best),
+    drawn = {"fig7_rel_error_vs_lookahead.png": fig_rel_error(rel), "fig8_best_of_kind.png": _fig_best(best, runs),
              "fig13_cost_vs_online_time.png": _fig_cost_vs_time(rel),
              "fig5_6_learning_curves.png": _fig_learning_curves(runs), **_figs_hottest(rel, best),
              "fig12_pc_daily_cost.png": _fig_pc_daily(rel)}
@@ -185,15 +230,18 @@ def figures(runs: pd.DataFrame, out: Path) -> list[str]:
     return written
 
 
-def _fig_best(best: pd.DataFrame):
-    """Figure 8: best of each kind."""
+def _fig_best(best: pd.DataFrame, runs: pd.DataFrame):
+    """Figure 8: best of each kind, a bar per controller with seaborn's 95% interval over its seeds."""
     import matplotlib.pyplot as plt
     import seaborn as sns
 
     if not len(best):
         return None
+    ids = {i for ids in best["run_ids"] for i in ids.split(",")}
+    seeds = runs[runs["run_id"].isin(ids)].assign(rel=_metric(runs, "test/rel_error_vs_opt"))
     fig, ax = plt.subplots(figsize=(9, 4))
-    sns.barplot(data=best, x="program", y="rel_error_vs_opt", hue="controller", ax=ax)
+    sns.barplot(data=seeds, x="program", y="rel", hue="controller", errorbar=("ci", 95), seed=0, ax=ax,
+                order=[p for p in PROGRAMS if p in set(seeds["program"])])
     ax.set(ylabel="relative error vs OPT (best lookahead)")
     return fig
 
@@ -291,6 +339,10 @@ CONTEXT = {
     "table2_time.md": "Training (total) and test (per day) seconds, ours beside the paper's Table 2.",
     "rel_error.md": "Relative error of the mean test cost vs OPT, per program, controller and lookahead.",
     "best_of_kind.md": "Each controller at its best lookahead, per program (Figure 8's numbers).",
+    "comparisons.md": "Each cell against OPT, MPC at the same K and (MPC-CL) MPC-48: the relative difference of "
+                      "the mean daily cost (negative: cheaper), paired on the test days, with a seeded bootstrap "
+                      "95% interval over the days.",
+    "paper_claims.md": "The paper's findings, checked against this store's runs and intervals.",
     "fig7_rel_error_vs_lookahead.png": "Figure 7: relative error vs lookahead, one panel per program; the "
                                        "controllers that do not use K (OPT at 0, RBC) as horizontal levels.",
     "fig8_best_of_kind.png": "Figure 8: the best of each kind per program.",
@@ -305,15 +357,17 @@ def report(store: str, out: Path) -> Path:
     """Tables, figures and ``index.md``."""
     runs = load_runs(store)
     out.mkdir(parents=True, exist_ok=True)
-    lines = ["# lbcx report", "", f"Store: `{store}`; {len(runs)} finished runs (newest per program, controller "
-             "and, for the controllers that use one, lookahead).", ""]
+    lines = ["# lbcx report", "", f"Store: `{store}`; {len(runs)} finished runs (newest per program, controller, "
+             "seed and, for the controllers that use one, lookahead).", ""]
     if runs.empty:
         lines += ["No finished runs: run `python run.py -m +experiment=paper` (or `smoke`) first."]
     else:
         made = tables(runs, out)
         names = [f"{k}.md" for k in made] + figures(runs, out)
         for name in names:
-            context = CONTEXT.get(name) or ("Figures 9-11: the hottest test day." if "hottest" in name else "")
+            context = CONTEXT.get(name) or ("Figures 9-11: the hottest test day." if "hottest" in name else
+                                            "Test days on which the row's controller costs less than the "
+                                            "column's (each at its best lookahead)." if "wins_" in name else "")
             lines += [f"## {name}", "", context, ""]
             lines += [(out / name).read_text(), ""] if name.endswith(".md") else [f"![{name}]({name})", ""]
     if runs.attrs.get("left_out"):
