@@ -276,6 +276,23 @@ def test_run_sizes_torch_threads_to_the_setting(store):
     assert len(_runs(store)) == 1  # threads change how a run computes, not what: the second is skipped
 
 
+def test_a_jobs_threads_do_not_leak_into_the_next_job_of_the_process(monkeypatch):
+    """A launcher's OMP_NUM_THREADS is the share; a job's own threads=N (also written to the variable, for
+    its child processes) is not taken as the next job's share."""
+    import importlib
+
+    import lbcx.threads
+
+    saved = (lbcx.threads._LAUNCHER_THREADS, lbcx.threads._job_threads)
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")
+    th = importlib.reload(lbcx.threads)  # as a loky worker started with 3 threads imports it
+    try:
+        assert th.cores_given() == 3 and th.use_threads(1) == 1 and th.per_worker(1) == 1
+        assert th.cores_given() == 3 and th.use_threads(None) == 3 and th.per_worker(2) == 1
+    finally:
+        th._LAUNCHER_THREADS, th._job_threads = saved  # this process's own start, for the tests after
+
+
 def test_user_errors_print_one_line_without_a_traceback(store, tmp_path):
     cmd = [sys.executable, str(ROOT / "run.py"), *SHORT, f"mlflow.tracking_uri={store}", "+controler=mpc",
            f"hydra.run.dir={tmp_path}/h"]
