@@ -7,6 +7,7 @@ defaults:
   - data: greensboro
   - program: tou
   - controller: rbc
+  - forecast: perfect
   # Multirun (-m) jobs run in parallel processes (conf/hydra/launcher/local.yaml: joblib,
   # hydra.launcher.n_jobs sets how many); hydra/launcher=ray runs them as tasks on a Ray cluster.
   - override hydra/launcher: local
@@ -15,6 +16,8 @@ defaults:
 # Forecast lookahead K in 5-minute steps (1..288).
 lookahead: 12
 seed: 0
+# Learners train and validate on the forecast model they are tested with (false: on perfect forecasts).
+forecast_in_training: true
 # Progress bars on day loops and solves.
 progress: true
 # Compute OPT (the baseline of test/rel_error_vs_opt) when the store has no matching OPT run.

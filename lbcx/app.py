@@ -35,6 +35,7 @@ from lbcx import tracking
 from lbcx.building.physics import N_ACTIONS, Building
 from lbcx.data import GainsModel, Inputs, load_inputs, select_days
 from lbcx.data.series import STEPS_PER_DAY
+from lbcx.forecast import PERFECT, Forecast
 from lbcx.metrics import daily_kpis, solver_metrics
 from lbcx.plots import fig_hottest_day, headless, save
 from lbcx.programs import Program
@@ -65,6 +66,7 @@ def validate(cfg: DictConfig) -> None:
     problems = [
         schema.check_target_keys(cfg.controller, "controller", bound=("building",)),
         schema.check_target_keys(cfg.program, "program"),
+        schema.check_target_keys(cfg.forecast, "forecast"),
         schema.unknown_keys([str(k) for k in cfg.building], ["params", "gains"], "building"),
         schema.unknown_keys(list(cfg.building.params), list(Building.__dataclass_fields__), "building.params"),
         schema.check_target_keys(OmegaConf.create({"_target_": "lbcx.data.GainsModel", **cfg.building.gains}),
@@ -86,8 +88,9 @@ def _check_shape(cfg: DictConfig) -> None:
                           f"command line, e.g. {missing[0]}=...")
     if "_target_" not in cfg.controller:
         raise ConfigError("controller: missing _target_ (pick one of conf/controller/*.yaml)")
-    if "_target_" not in cfg.program:
-        raise ConfigError("program: missing _target_ (pick one of conf/program/*.yaml)")
+    for group in ("program", "forecast"):
+        if "_target_" not in cfg[group]:
+            raise ConfigError(f"{group}: missing _target_ (pick one of conf/{group}/*.yaml)")
     k = cfg.lookahead
     if not isinstance(k, int) or not 1 <= k <= STEPS_PER_DAY:
         raise ConfigError(f"lookahead={k}: must be an integer number of 5-minute steps in 1..{STEPS_PER_DAY}")
@@ -146,14 +149,19 @@ class Experiment:
     program: Program
     #: The days of each split (``train``, ``val``, ``test``), disjoint.
     days: dict[str, list[pd.Timestamp]]
+    #: What controllers are told of the weather ahead.
+    forecast: Forecast = PERFECT
 
     @property
     def building(self) -> Building:
         return self.inputs.building
 
     def scenario(self, split: str) -> Scenario:
+        """The days of ``split``; learners' days (train, val) on perfect forecasts unless
+        ``forecast_in_training``."""
+        forecast = self.forecast if split == "test" or self.cfg.forecast_in_training else PERFECT
         return make_scenario(self.inputs, self.program, self.days[split], self.cfg.days.start_step,
-                             self.cfg.days.n_steps)
+                             self.cfg.days.n_steps, forecast=forecast)
 
     def controller(self, cfg: DictConfig | None = None) -> Any:
         # _partial_: the building is a frozen dataclass, not config; pass it at call time.
@@ -201,7 +209,11 @@ def build(cfg: DictConfig) -> Experiment:
     program = instantiate(cfg.program)
     days = {split: _days(cfg, split, inputs) for split in ("train", "val", "test")}
     _disjoint(days)
-    return Experiment(cfg, inputs, program, days)
+    try:
+        forecast = instantiate(cfg.forecast)
+    except Exception as err:  # hydra wraps the model's own ValueError
+        raise ConfigError(str(err.__cause__ or err)) from err
+    return Experiment(cfg, inputs, program, days, forecast)
 
 
 def evaluate(exp: Experiment, controller: Any, scenario: Scenario) -> tuple[Rollout, pd.DataFrame]:

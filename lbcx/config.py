@@ -77,6 +77,10 @@ class LbcxConfig:
     program: Any = MISSING
     controller: Any = MISSING
     trainer: Any = MISSING
+    #: What controllers are told of the weather ahead (``conf/forecast``, :mod:`lbcx.forecast`).
+    forecast: Any = MISSING
+    #: Learners train and validate on ``forecast`` too; false: on perfect forecasts.
+    forecast_in_training: bool = True
     data: DataConf = field(default_factory=DataConf)
     #: Forecast lookahead K in 5-minute steps (1..288).
     lookahead: int = 12

@@ -4,8 +4,9 @@
 comfort band, initial temperatures) for ``B`` days at once, so the simulator
 and the learners are vectorised over days.  ``Scenario.observe`` builds what a
 controller may see at step ``t`` (paper section 2.5): exact K-step forecasts
-of weather (assumption A.2), the program's information, where RTP is
-forecast by the day-ahead price.  Forecast error, when added, goes there.
+of weather (assumption A.2) by default, or what the scenario's forecast model
+(:mod:`lbcx.forecast`) makes of them, and the program's information, where RTP
+is forecast by the day-ahead price.  The plant always runs on ``Scenario.w``.
 
 A controller is built from config (``_target_`` + ``hydra.utils.instantiate``)
 with the :class:`~lbcx.building.Building` and its own parameters, then:
@@ -36,6 +37,7 @@ import pandas as pd
 from lbcx.building.physics import Building, Stage, Weights, temps
 from lbcx.data import Inputs
 from lbcx.data.series import STEPS_PER_DAY, stack_days
+from lbcx.forecast import PERFECT, Forecast
 from lbcx.programs import Program
 
 
@@ -81,6 +83,12 @@ class Scenario:
     band_hi: np.ndarray  # [N]
     T0: np.ndarray  # [B, 5]
     event: tuple[str, str] = ("12:00", "18:00")  # the program's high-cost window (rule-based pre-cooling)
+    #: What controllers are told of the weather ahead (the plant runs on ``w``).
+    forecast: Forecast = PERFECT
+    #: The previous day's inputs ``[B, N, 6]``, for forecasts that need them (persistence).
+    w_prev: np.ndarray | None = None
+    #: Step of the day of this scenario's first step (``make_scenario``'s ``start_step``).
+    first_step: int = 0
 
     @property
     def n_days(self) -> int:
@@ -110,6 +118,7 @@ class Scenario:
             days=tuple(self.days[i] for i in idx),
             w=self.w[idx], price=self.price[idx], price_forecast=self.price_forecast[idx],
             limit=None if self.limit is None else self.limit[idx], T0=self.T0[idx],
+            w_prev=None if self.w_prev is None else self.w_prev[idx],
         )
 
     def observe(self, building: Building, t: int, x: np.ndarray, u_prev: np.ndarray,
@@ -119,7 +128,8 @@ class Scenario:
         sl = slice(t, end)
         return Observation(
             t=t, x=x, T=temps(building, x), u_prev=u_prev,
-            w=self.w[:, sl], price=self.price_forecast[:, sl],
+            w=self.forecast.weather(self.w, self.w_prev, self.days, self.first_step, t, end),
+            price=self.price_forecast[:, sl],
             limit=None if self.limit is None else self.limit[:, sl],
             band_lo=self.band_lo[sl], band_hi=self.band_hi[sl],
             lookahead=lookahead, n_steps=self.n_steps,
@@ -134,11 +144,13 @@ def make_scenario(
     start_step: int = 0,
     n_steps: int = STEPS_PER_DAY,
     T0: float | Sequence[float] | None = None,
+    forecast: Forecast = PERFECT,
 ) -> Scenario:
     """Build the arrays of ``days`` under ``program``.
 
     ``start_step``/``n_steps`` cut a window out of each day (tests use short
-    days); ``T0`` overrides the building's initial zone temperatures.
+    days); ``T0`` overrides the building's initial zone temperatures;
+    ``forecast`` is what controllers are told of the weather ahead.
     """
     if not 0 <= start_step < STEPS_PER_DAY or not 1 <= n_steps <= STEPS_PER_DAY - start_step:
         raise ValueError(f"steps window start={start_step}, n={n_steps} does not fit in a day of "
@@ -146,6 +158,11 @@ def make_scenario(
     days = tuple(pd.Timestamp(d).normalize() for d in days)
     sl = slice(start_step, start_step + n_steps)
     w = stack_days(inputs.exogenous, days, inputs.exogenous_path, "exogenous data")[:, sl]
+    w_prev = None
+    if getattr(forecast, "needs_previous_day", False):
+        before = [d - pd.Timedelta(days=1) for d in days]
+        w_prev = stack_days(inputs.exogenous, before, inputs.exogenous_path,
+                            f"forecast={getattr(forecast, 'name', 'forecast')}'s previous day")[:, sl]
     offsets = pd.to_timedelta(np.arange(STEPS_PER_DAY)[sl] * 5, unit="min")
     stamps = pd.DatetimeIndex([d + o for d in days for o in offsets])
     prof = program.profiles(stamps, len(days), inputs.prices)
@@ -156,6 +173,7 @@ def make_scenario(
         weights=Weights(mu=float(inputs.building.comfort_penalty), nu=prof.nu),
         band_lo=inputs.band_lo[sl].copy(), band_hi=inputs.band_hi[sl].copy(),
         T0=np.broadcast_to(t0, (len(days), 5)).copy(), event=tuple(program.event),
+        forecast=forecast, w_prev=w_prev, first_step=start_step,
     )
 
 

@@ -25,7 +25,8 @@ def cfg_of(*overrides: str):
 @pytest.mark.parametrize("group,options", [("program", ["tou", "rtp", "pc"]),
                                            ("controller", ["opt", "rbc", "replay", "constant", "mpc", "mpcc"]),
                                            ("controller", ["dpc", "mpccl", "rlc"]),
-                                           ("data", ["greensboro", "miami", "csv"])])
+                                           ("data", ["greensboro", "miami", "csv"]),
+                                           ("forecast", ["perfect", "noisy", "persistence"])])
 def test_every_group_composes(group, options):
     for opt in options:
         cfg = cfg_of(f"{group}={opt}", "lookahead=3")
