@@ -59,8 +59,8 @@ def compile_functions(functions: dict[str, ca.Function], name: str) -> dict[str,
     """
     cc = compiler()
     if cc is None:
-        log.warning("no C compiler (set CC): %s's CasADi functions run on CasADi's virtual machine, "
-                    "about 15%% slower", name)
+        log.warning("no C compiler (set CC): %s's CasADi functions run on CasADi's virtual machine "
+                    "(same results, slower; docs/decisions.md)", name)
         return functions
     gen = ca.CodeGenerator("lbcx_nlp.c", {"with_header": False})  # the name must be a C identifier
     for fname in sorted(functions):
@@ -74,8 +74,8 @@ def compile_functions(functions: dict[str, ca.Function], name: str) -> dict[str,
             _build(cc, source, lib)
     except (OSError, subprocess.CalledProcessError) as err:  # no writable cache, or the compiler failed
         detail = getattr(err, "stderr", "") or err
-        log.warning("compiling %s failed (%s): its CasADi functions run on CasADi's virtual machine, "
-                    "about 15%% slower", lib, str(detail).strip()[-500:])
+        log.warning("compiling %s failed (%s): its CasADi functions run on CasADi's virtual machine "
+                    "(same results, slower; docs/decisions.md)", lib, str(detail).strip()[-500:])
         return functions
     return {fname: ca.external(fname, str(lib)) for fname in functions}
 
