@@ -8,6 +8,7 @@ defaults:
   - program: tou
   - controller: rbc
   - forecast: perfect
+  - plant: nominal
   # Multirun (-m) jobs run in parallel processes (conf/hydra/launcher/local.yaml: joblib,
   # hydra.launcher.n_jobs sets how many); hydra/launcher=ray runs them as tasks on a Ray cluster.
   - override hydra/launcher: local

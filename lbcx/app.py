@@ -67,6 +67,7 @@ def validate(cfg: DictConfig) -> None:
         schema.check_target_keys(cfg.controller, "controller", bound=("building",)),
         schema.check_target_keys(cfg.program, "program"),
         schema.check_target_keys(cfg.forecast, "forecast"),
+        schema.check_target_keys(cfg.plant, "plant"),
         schema.unknown_keys([str(k) for k in cfg.building], ["params", "gains"], "building"),
         schema.unknown_keys(list(cfg.building.params), list(Building.__dataclass_fields__), "building.params"),
         schema.check_target_keys(OmegaConf.create({"_target_": "lbcx.data.GainsModel", **cfg.building.gains}),
@@ -88,7 +89,7 @@ def _check_shape(cfg: DictConfig) -> None:
                           f"command line, e.g. {missing[0]}=...")
     if "_target_" not in cfg.controller:
         raise ConfigError("controller: missing _target_ (pick one of conf/controller/*.yaml)")
-    for group in ("program", "forecast"):
+    for group in ("program", "forecast", "plant"):
         if "_target_" not in cfg[group]:
             raise ConfigError(f"{group}: missing _target_ (pick one of conf/{group}/*.yaml)")
     k = cfg.lookahead
@@ -151,10 +152,18 @@ class Experiment:
     days: dict[str, list[pd.Timestamp]]
     #: What controllers are told of the weather ahead.
     forecast: Forecast = PERFECT
+    #: The building the closed loop steps (the model itself unless ``plant`` says otherwise).
+    plant: Building | None = None
 
     @property
     def building(self) -> Building:
+        """The model the controllers plan and train with."""
         return self.inputs.building
+
+    @property
+    def simulated(self) -> Building:
+        """The building the closed loop steps."""
+        return self.building if self.plant is None else self.plant
 
     def scenario(self, split: str) -> Scenario:
         """The days of ``split``; learners' days (train, val) on perfect forecasts unless
@@ -164,9 +173,10 @@ class Experiment:
                              self.cfg.days.n_steps, forecast=forecast)
 
     def controller(self, cfg: DictConfig | None = None) -> Any:
+        """The controller on the model; an oracle (OPT, ``oracle = True``) on the plant it is the optimum of."""
         # _partial_: the building is a frozen dataclass, not config; pass it at call time.
         make = instantiate(cfg if cfg is not None else self.cfg.controller, _partial_=True, _convert_="all")
-        return make(building=self.building)
+        return make(building=self.simulated if getattr(make.func, "oracle", False) else self.building)
 
 
 def _days(cfg: DictConfig, split: str, inputs: Inputs) -> list[pd.Timestamp]:
@@ -210,15 +220,15 @@ def build(cfg: DictConfig) -> Experiment:
     days = {split: _days(cfg, split, inputs) for split in ("train", "val", "test")}
     _disjoint(days)
     try:
-        forecast = instantiate(cfg.forecast)
-    except Exception as err:  # hydra wraps the model's own ValueError
+        forecast, plant = instantiate(cfg.forecast), instantiate(cfg.plant).building(inputs.building)
+    except Exception as err:  # hydra wraps the models' own ValueError
         raise ConfigError(str(err.__cause__ or err)) from err
-    return Experiment(cfg, inputs, program, days, forecast)
+    return Experiment(cfg, inputs, program, days, forecast, plant)
 
 
 def evaluate(exp: Experiment, controller: Any, scenario: Scenario) -> tuple[Rollout, pd.DataFrame]:
     """Closed loop on the exact plant and the per-day KPIs."""
-    rollout = simulate(controller, scenario, exp.building, exp.cfg.lookahead, progress=exp.cfg.progress,
+    rollout = simulate(controller, scenario, exp.simulated, exp.cfg.lookahead, progress=exp.cfg.progress,
                        workers=exp.cfg.workers)
     return rollout, daily_kpis(rollout, exp.building.dt_h)
 

@@ -81,6 +81,8 @@ class LbcxConfig:
     forecast: Any = MISSING
     #: Learners train and validate on ``forecast`` too; false: on perfect forecasts.
     forecast_in_training: bool = True
+    #: The building the simulator runs (``conf/plant``, :mod:`lbcx.plant`); controllers keep the model.
+    plant: Any = MISSING
     data: DataConf = field(default_factory=DataConf)
     #: Forecast lookahead K in 5-minute steps (1..288).
     lookahead: int = 12

@@ -88,11 +88,12 @@ def _is_file(v: str) -> bool:
 
 
 def baseline_key(cfg: DictConfig, exogenous_sha256: str, test_days: list[pd.Timestamp]) -> str:
-    """Hash of what OPT's test cost depends on: program, building, data (the exogenous file's
-    contents) and test days."""
+    """Hash of what OPT's test cost depends on: program, building and plant, data (the exogenous
+    file's contents) and test days."""
     parts = {
         "program": OmegaConf.to_container(cfg.program, resolve=True),
         "building": OmegaConf.to_container(cfg.building, resolve=True),
+        "plant": OmegaConf.to_container(cfg.plant, resolve=True),
         "exogenous": exogenous_sha256[:16],
         "days": [d.strftime("%Y-%m-%d") for d in test_days],
         "window": [cfg.days.start_step, cfg.days.n_steps],

@@ -26,7 +26,8 @@ def cfg_of(*overrides: str):
                                            ("controller", ["opt", "rbc", "replay", "constant", "mpc", "mpcc"]),
                                            ("controller", ["dpc", "mpccl", "rlc"]),
                                            ("data", ["greensboro", "miami", "csv"]),
-                                           ("forecast", ["perfect", "noisy", "persistence"])])
+                                           ("forecast", ["perfect", "noisy", "persistence"]),
+                                           ("plant", ["nominal", "perturbed"])])
 def test_every_group_composes(group, options):
     for opt in options:
         cfg = cfg_of(f"{group}={opt}", "lookahead=3")

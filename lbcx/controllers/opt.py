@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -28,6 +28,9 @@ from lbcx.solvers.nlp import DayProblem, build_day_problem, initial_guess, rollo
 @dataclass
 class OPT:
     """Open-loop optimal control with CasADi + IPOPT, one solve per day."""
+
+    #: The clairvoyant baseline: built on the simulated plant (``lbcx.plant``), not the controllers' model.
+    oracle: ClassVar[bool] = True
 
     building: Building
     ipopt: dict[str, Any] = field(default_factory=dict)

@@ -1,0 +1,3 @@
+# The simulated building is the model the controllers plan and train with.
+_target_: lbcx.plant.Nominal
+name: nominal

@@ -1,0 +1,59 @@
+"""The building the simulator runs, against the model the controllers plan or train with: the ``plant`` group.
+
+The physics is written once (:mod:`lbcx.building.physics`); a plant variant is a
+second parameter set of the same model, not a second model.  Controllers keep
+the nominal :class:`~lbcx.building.physics.Building`; only the closed loop steps
+the plant's.  OPT, the clairvoyant baseline, plans on the plant itself, so
+``rel_error_vs_opt`` counts what the mismatch costs.
+
+* :class:`Nominal` (default): the plant is the model.
+* :class:`Perturbed`: each zone's decay ``A`` and its couplings to outdoor air,
+  supply air and the neighbouring zone (``B`` rows 0-2) are multiplied by
+  ``1 + dynamics * N(0, 1)``, and its coupling to the heat gains (``B`` row 3) by
+  ``1 + gains * N(0, 1)``, drawn once from ``seed``; the decays stay below 1
+  (a stable building).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from lbcx.building.physics import N_ZONES, Building
+
+#: Largest decay a perturbed zone keeps (1 would be a zone that never forgets its state).
+MAX_DECAY = 0.999
+
+
+@dataclass(frozen=True)
+class Nominal:
+    """The plant is the model."""
+
+    name: str = "nominal"
+
+    def building(self, model: Building) -> Building:
+        return model
+
+
+@dataclass(frozen=True)
+class Perturbed:
+    """The model's coefficients with seeded multiplicative errors (see the module docstring)."""
+
+    #: Relative standard deviation of ``A`` and ``B`` rows 0-2.
+    dynamics: float = 0.05
+    #: Relative standard deviation of the heat-gain coupling ``B`` row 3.
+    gains: float = 0.1
+    seed: int = 0
+    name: str = "perturbed"
+
+    def __post_init__(self) -> None:
+        if self.dynamics < 0 or self.gains < 0:
+            raise ValueError(f"plant.dynamics={self.dynamics}, plant.gains={self.gains}: must be >= 0")
+
+    def building(self, model: Building) -> Building:
+        rng = np.random.default_rng(self.seed)
+        A = np.minimum(np.array(model.A) * (1.0 + self.dynamics * rng.standard_normal(N_ZONES)), MAX_DECAY)
+        scale = np.array([self.dynamics] * 3 + [self.gains])[:, None]
+        B = np.array(model.B) * (1.0 + scale * rng.standard_normal((4, N_ZONES)))
+        return replace(model, A=tuple(float(a) for a in A), B=tuple(tuple(float(v) for v in row) for row in B))

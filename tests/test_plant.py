@@ -1,0 +1,45 @@
+"""Plant variants: the simulated building is a second parameter set; controllers keep the model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lbcx.app import ConfigError, build, compose_config
+from lbcx.plant import MAX_DECAY, Nominal, Perturbed
+
+BASE = ["program=tou", "days.test.limit=2", "days.start_step=120", "days.n_steps=48", "progress=false"]
+
+
+def test_nominal_is_the_model_and_perturbed_a_seeded_parameter_set(building):
+    assert Nominal().building(building) is building
+    p = Perturbed(dynamics=0.05, gains=0.1, seed=1).building(building)
+    assert p == Perturbed(dynamics=0.05, gains=0.1, seed=1).building(building)  # drawn from the seed alone
+    assert p != Perturbed(dynamics=0.05, gains=0.1, seed=2).building(building)
+    rel_a = np.array(p.A) / np.array(building.A) - 1
+    rel_b = np.array(p.B) / np.array(building.B) - 1
+    assert 0 < np.abs(rel_a).max() < 0.25 and 0 < np.abs(rel_b[3]).max() < 0.5
+    assert max(p.A) <= MAX_DECAY and (p.inv_cop, p.k1, p.u_max) == (building.inv_cop, building.k1, building.u_max)
+    assert Perturbed(dynamics=0.0, gains=0.0).building(building) == building
+    with pytest.raises(ValueError, match=r"plant.dynamics=-0.1"):
+        Perturbed(dynamics=-0.1)
+
+
+def test_the_simulator_runs_the_plant_and_only_opt_plans_on_it():
+    from lbcx.app import evaluate
+
+    nominal = build(compose_config([*BASE, "controller=mpc"]))
+    exp = build(compose_config([*BASE, "controller=mpc", "plant=perturbed", "plant.dynamics=0.1"]))
+    assert nominal.simulated == nominal.building and exp.simulated != exp.building
+    mpc = exp.controller()
+    assert mpc.building == exp.building  # the controller keeps the model
+    opt = exp.controller(compose_config([*BASE, "controller=opt", "plant=perturbed", "plant.dynamics=0.1"]).controller)
+    assert opt.building == exp.simulated  # the baseline is the optimum of the true building
+    test = exp.scenario("test")
+    _, on_plant = evaluate(exp, mpc, test)
+    _, on_model = evaluate(nominal, nominal.controller(), nominal.scenario("test"))
+    _, best = evaluate(exp, opt, test)
+    assert not np.allclose(on_plant["cost"], on_model["cost"])  # the mismatch shows in the cost
+    assert np.all(best["cost"] <= on_plant["cost"] + 1e-6)
+    with pytest.raises(ConfigError, match=r"plant.dynamics=-1.0"):
+        build(compose_config([*BASE, "plant=perturbed", "plant.dynamics=-1.0"]))
