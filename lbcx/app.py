@@ -133,12 +133,20 @@ def _check_values(cfg: DictConfig) -> None:
         raise ConfigError(f"threads={cfg.threads}: must be at least 1 (or null: the cores this job was given)")
     if cfg.seed < 0:
         raise ConfigError(f"seed={cfg.seed}: must be a non-negative integer (numpy and torch seeds)")
-    if cfg.data.name == "csv" and not cfg.data.exogenous_csv:
-        raise ConfigError("data=csv: data.exogenous_csv is not set; give data.exogenous_csv=/path/to/file.csv")
-    if cfg.data.exogenous_csv is not None and not Path(cfg.data.exogenous_csv).expanduser().is_file():
-        raise ConfigError(f"data.exogenous_csv={cfg.data.exogenous_csv}: file not found")
-    if cfg.data.dir is not None and not Path(cfg.data.dir).is_dir():
-        raise ConfigError(f"data.dir={cfg.data.dir}: not a directory")
+    for key in ("data", "test_data"):
+        data = cfg.get(key)
+        if data is None:
+            continue
+        if data.name == "csv" and not data.exogenous_csv:
+            raise ConfigError(f"{key}=csv: {key}.exogenous_csv is not set; give {key}.exogenous_csv=/path/to/file.csv")
+        if data.exogenous_csv is not None and not Path(data.exogenous_csv).expanduser().is_file():
+            raise ConfigError(f"{key}.exogenous_csv={data.exogenous_csv}: file not found")
+        if data.dir is not None and not Path(data.dir).is_dir():
+            raise ConfigError(f"{key}.dir={data.dir}: not a directory")
+    for split in ("train", "val", "test"):
+        n = cfg.days[split].hottest
+        if n is not None and n < 1:
+            raise ConfigError(f"days.{split}.hottest={n}: must be >= 1 (or null: every selected day)")
 
 
 @dataclass
@@ -154,6 +162,13 @@ class Experiment:
     forecast: Forecast = PERFECT
     #: The building the closed loop steps (the model itself unless ``plant`` says otherwise).
     plant: Building | None = None
+    #: The test days' site (``test_data``); None: ``inputs``.
+    test_inputs: Inputs | None = None
+
+    @property
+    def test_site(self) -> Inputs:
+        """The inputs of the test days (another site under a climate shift)."""
+        return self.inputs if self.test_inputs is None else self.test_inputs
 
     @property
     def building(self) -> Building:
@@ -169,7 +184,8 @@ class Experiment:
         """The days of ``split``; learners' days (train, val) on perfect forecasts unless
         ``forecast_in_training``."""
         forecast = self.forecast if split == "test" or self.cfg.forecast_in_training else PERFECT
-        return make_scenario(self.inputs, self.program, self.days[split], self.cfg.days.start_step,
+        inputs = self.test_site if split == "test" else self.inputs
+        return make_scenario(inputs, self.program, self.days[split], self.cfg.days.start_step,
                              self.cfg.days.n_steps, forecast=forecast)
 
     def controller(self, cfg: DictConfig | None = None) -> Any:
@@ -195,6 +211,10 @@ def _days(cfg: DictConfig, split: str, inputs: Inputs) -> list[pd.Timestamp]:
         named = ", ".join(short[:3]) + (", ..." if len(short) > 3 else "")
         raise ConfigError(f"days.{split}: {len(short)} of {len(days)} selected days ({named}) are not whole "
                           f"days of {span}")
+    if sel.hottest is not None:  # the hottest N, kept in date order
+        mean_t = inputs.exogenous["T_oa"].groupby(inputs.exogenous.index.normalize()).mean()
+        keep = set(sorted(days, key=lambda d: -mean_t[d])[: sel.hottest])
+        days = [d for d in days if d in keep]
     return days
 
 
@@ -213,17 +233,24 @@ def _disjoint(days: dict[str, list[pd.Timestamp]]) -> None:
 def build(cfg: DictConfig) -> Experiment:
     """Validate the config and load every input."""
     validate(cfg)
-    gains = GainsModel(**OmegaConf.to_container(cfg.building.gains, resolve=True), tmy_file=cfg.data.tmy_file)
-    params = OmegaConf.to_container(cfg.building.params, resolve=True)
-    inputs = load_inputs(gains, cfg.data.exogenous_csv, params, cfg.data.dir)
+    inputs = _site(cfg, cfg.data)
+    test_inputs = None if cfg.get("test_data") is None else _site(cfg, cfg.test_data)
     program = instantiate(cfg.program)
-    days = {split: _days(cfg, split, inputs) for split in ("train", "val", "test")}
+    days = {split: _days(cfg, split, test_inputs if split == "test" and test_inputs else inputs)
+            for split in ("train", "val", "test")}
     _disjoint(days)
     try:
         forecast, plant = instantiate(cfg.forecast), instantiate(cfg.plant).building(inputs.building)
     except Exception as err:  # hydra wraps the models' own ValueError
         raise ConfigError(str(err.__cause__ or err)) from err
-    return Experiment(cfg, inputs, program, days, forecast, plant)
+    return Experiment(cfg, inputs, program, days, forecast, plant, test_inputs)
+
+
+def _site(cfg: DictConfig, data: DictConfig) -> Inputs:
+    """The published files and one site's weather and gains (``data`` or ``test_data``)."""
+    gains = GainsModel(**OmegaConf.to_container(cfg.building.gains, resolve=True), tmy_file=data.tmy_file)
+    params = OmegaConf.to_container(cfg.building.params, resolve=True)
+    return load_inputs(gains, data.exogenous_csv, params, data.dir)
 
 
 def evaluate(exp: Experiment, controller: Any, scenario: Scenario) -> tuple[Rollout, pd.DataFrame]:
@@ -246,7 +273,7 @@ def run(cfg: DictConfig) -> pd.DataFrame:
     exp = build(cfg)
     open_store(exp)
     preflight(exp)
-    key = tracking.baseline_key(cfg, exp.inputs.exogenous_sha256, exp.days["test"])
+    key = tracking.baseline_key(cfg, exp.test_site.exogenous_sha256, exp.days["test"])
     # One OPT per baseline key, whoever needs it first: concurrent runs of the same setting wait for it.
     lock = tracking.store_lock(cfg.mlflow.tracking_uri, f"baseline-{key}")
     with tracking.held(lock, "the OPT baseline another run computes"):
@@ -345,6 +372,8 @@ def resolved(exp: Experiment, controller_cfg: DictConfig) -> tuple[dict[str, Any
     full = OmegaConf.to_container(exp.cfg, resolve=True)
     full["controller"] = OmegaConf.to_container(controller_cfg, resolve=True)
     inputs = tracking.input_digests(exp.inputs.exogenous_sha256, full["controller"])
+    if exp.test_inputs is not None:  # a climate shift: the test site's file too
+        inputs["test_exogenous"] = exp.test_inputs.exogenous_sha256[:16]
     return full, inputs, tracking.config_hash(full, inputs)
 
 

@@ -35,6 +35,8 @@ class DaySplit:
     end: str = MISSING
     limit: int | None = None
     dates: list[str] | None = None
+    #: Keep only the N hottest of the selected days (by daily mean outdoor temperature of their site).
+    hottest: int | None = None
 
 
 @dataclass
@@ -84,6 +86,8 @@ class LbcxConfig:
     #: The building the simulator runs (``conf/plant``, :mod:`lbcx.plant`); controllers keep the model.
     plant: Any = MISSING
     data: DataConf = field(default_factory=DataConf)
+    #: Another site for the test days (climate shift): ``+data@test_data=miami``.  None: ``data``'s.
+    test_data: DataConf | None = None
     #: Forecast lookahead K in 5-minute steps (1..288).
     lookahead: int = 12
     seed: int = 0
