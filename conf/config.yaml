@@ -19,6 +19,8 @@ lookahead: 12
 seed: 0
 # Learners train and validate on the forecast model they are tested with (false: on perfect forecasts).
 forecast_in_training: true
+# Set by +condition=... (conf/condition/, the robustness grid); logged as the tag `condition`.
+condition: perfect
 # Progress bars on day loops and solves.
 progress: true
 # Compute OPT (the baseline of test/rel_error_vs_opt) when the store has no matching OPT run.

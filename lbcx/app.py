@@ -397,6 +397,7 @@ def decide(exp: Experiment, controller_cfg: DictConfig, key: str) -> Job:
         full["controller"]["trainer"]["resume_from"] = job.resume
     job.tags = {"controller": job.name, "program": cfg.program.name, "lookahead": cfg.lookahead,
                 "git_commit": tracking.git_commit(), "baseline_key": key, "seed": cfg.seed, "config_hash": h,
+                "condition": cfg.condition,
                 **{f"input_sha256.{k}": v for k, v in inputs.items()}}
     if hasattr(get_object(controller_cfg._target_), "fit"):  # where a learner chose its checkpoint
         val = exp.days["val"]

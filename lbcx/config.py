@@ -85,6 +85,8 @@ class LbcxConfig:
     forecast_in_training: bool = True
     #: The building the simulator runs (``conf/plant``, :mod:`lbcx.plant`); controllers keep the model.
     plant: Any = MISSING
+    #: The robustness condition this run belongs to (``+condition=...``, ``conf/condition``; tag ``condition``).
+    condition: str = "perfect"
     data: DataConf = field(default_factory=DataConf)
     #: Another site for the test days (climate shift): ``+data@test_data=miami``.  None: ``data``'s.
     test_data: DataConf | None = None

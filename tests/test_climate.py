@@ -32,3 +32,20 @@ def test_the_hottest_test_days_alone():
         build(compose_config(["days.test.hottest=0"]))
     with pytest.raises(ConfigError, match=r"test_data.exogenous_csv=/no/such.csv: file not found"):
         build(compose_config(["+data@test_data=csv", "test_data.exogenous_csv=/no/such.csv"]))
+
+
+@pytest.mark.parametrize("condition,check", [
+    ("noise_mid", lambda c: c.forecast.name == "noisy" and c.forecast.temp_k == 1.0),
+    ("persistence", lambda c: c.forecast.name == "persistence"),
+    ("mismatch_high", lambda c: c.plant.name == "perturbed" and c.plant.dynamics == 0.1),
+    ("miami", lambda c: c.test_data.name == "miami" and c.data.name == "greensboro"),
+    ("perfect", lambda c: c.forecast.name == "perfect" and c.plant.name == "nominal" and c.test_data is None),
+])
+def test_robustness_conditions_compose(condition, check):
+    from lbcx.app import in_grid
+
+    cfg = compose_config(["+experiment=robustness", f"+condition={condition}", "controller=mpc", "lookahead=48"])
+    assert cfg.condition == condition and check(cfg) and in_grid(cfg)
+    assert not in_grid(compose_config(["+experiment=robustness", f"+condition={condition}", "controller=mpc",
+                                       "lookahead=12"]))
+    build(cfg)
