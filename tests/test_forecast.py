@@ -46,13 +46,15 @@ def test_noisy_errors_grow_with_lead_and_are_one_realisation_per_issue(inputs, b
 
 
 def test_persistence_shows_yesterday(inputs, building):
+    """The first training day (1 July) has its previous day in the generated inputs too."""
+    make_scenario(inputs, TOU(), select_days("2020-07-01", "2020-07-01"), forecast=Persistence())
     days = select_days("2020-08-03", "2020-08-03")
     sc = make_scenario(inputs, TOU(), days, forecast=Persistence())
     yesterday = make_scenario(inputs, TOU(), select_days("2020-08-02", "2020-08-02"))
     o = _obs(sc, building, 50, 24)
     assert np.array_equal(o.w[:, 1:], yesterday.w[:, 51:74]) and np.array_equal(o.w[:, 0], sc.w[:, 50])
-    with pytest.raises(ValueError, match=r"forecast=persistence.s previous day covers 0 of the 288 steps of 2020-06"):
-        make_scenario(inputs, TOU(), select_days("2020-07-01", "2020-07-01"), forecast=Persistence())
+    with pytest.raises(ValueError, match=r"persistence.s previous day covers 0 of the 288 steps of 2020-06-29"):
+        make_scenario(inputs, TOU(), select_days("2020-06-30", "2020-06-30"), forecast=Persistence())
 
 
 def test_a_wrong_forecast_reaches_mpc_and_not_the_plant_or_opt():

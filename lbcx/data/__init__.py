@@ -45,13 +45,15 @@ def load_inputs(
     exogenous_csv: str | os.PathLike | None = None,
     building_overrides: Mapping[str, Any] | None = None,
     data_dir: str | os.PathLike | None = None,
-    period: tuple[str, str] = ("2020-07-01", "2020-09-01"),
+    period: tuple[str, str] = ("2020-06-30", "2020-09-01"),
 ) -> Inputs:
     """Load the building, prices, band and exogenous inputs.
 
     ``exogenous_csv`` (a file in the upstream schema) wins over the generated
     TMY inputs of ``gains``; generated inputs are cached in the ``data/``
-    folder so that runs and plots read the same numbers.
+    folder so that runs and plots read the same numbers.  The generated
+    ``period`` starts a day before the price file, so that the first training
+    day has a previous day (``forecast=persistence``).
     """
     model = load_model(fetch("models.p", data_dir))
     building = Building.from_model(model, **dict(building_overrides or {}))
