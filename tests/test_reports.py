@@ -273,3 +273,18 @@ def test_tables_carry_intervals_over_seeds_and_paired_days(tmp_path, monkeypatch
     assert claims["DPC-3 is within a few percent (5%) of OPT on TOU."] == "reproduced"
     assert claims["MPC's error falls as its lookahead grows (Figure 7)."] == "not enough runs"
     assert "0.0200 [-0.0048, 0.0448]" in (tmp_path / "out" / "rel_error.md").read_text()
+
+
+def test_runs_under_a_robustness_condition_stay_out_of_the_paper_tables(tmp_path, monkeypatch):
+    """A noisy-forecast MPC run shares the paper cell's baseline key; the tables keep the perfect one."""
+    monkeypatch.chdir(tmp_path)
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    _fake_run("tou", "opt", 12, "k", 800.0)
+    paper = _fake_run("tou", "mpc", 3, "k", 850.0, 0.0625)
+    noisy = _fake_run("tou", "mpc", 3, "k", 900.0, 0.125)  # newer: it would win the cell
+    mlflow.MlflowClient().log_param(noisy, "forecast.name", "noisy")
+    mlflow.MlflowClient().log_param(paper, "forecast.name", "perfect")
+    runs = load_runs(store)
+    assert paper in set(runs["run_id"]) and noisy not in set(runs["run_id"])
+    assert "under a robustness condition" in runs.attrs["left_out"][0] and noisy in runs.attrs["left_out"][0]

@@ -87,6 +87,8 @@ def load_runs(store: str) -> pd.DataFrame:
         return runs
     runs = runs.rename(columns={"tags.controller": "controller", "tags.program": "program"})
     runs, left_out = _without_test_selected(runs)
+    runs, other = _paper_setting_only(runs)
+    left_out += other
     runs["lookahead"] = runs["tags.lookahead"].astype(int).astype("Int64").mask(runs["controller"].isin(K_FREE))
     key = runs["tags.baseline_key"] if "tags.baseline_key" in runs else pd.Series("", index=runs.index)
     keep = pd.Series(True, index=runs.index)
@@ -117,6 +119,23 @@ def _without_test_selected(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]
     note = (f"{len(old)} learner run(s) that chose their checkpoint on the test days (before days.val): "
             f"{', '.join(runs.loc[old, 'run_id'])}")
     return runs.drop(index=old), [note]
+
+
+def _paper_setting_only(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
+    """Leave out runs under a robustness condition (a forecast other than perfect, a plant other than the
+    model, another test site): the paper's tables compare controllers with perfect information on the
+    model, and such a run shares its cell and its baseline with the paper's.  Say so."""
+    def param(name: str, default: str) -> pd.Series:
+        col = f"params.{name}"
+        return runs[col].fillna(default) if col in runs else pd.Series(default, index=runs.index)
+
+    other = runs.index[(param("forecast.name", "perfect") != "perfect") | (param("plant.name", "nominal") != "nominal")
+                       | (param("test_data.name", "") != "")]
+    if not len(other):
+        return runs, []
+    note = (f"{len(other)} run(s) under a robustness condition (forecast, plant or test site other than the "
+            f"paper's; tag condition): {', '.join(runs.loc[other, 'run_id'])}")
+    return runs.drop(index=other), [note]
 
 
 def _metric(runs: pd.DataFrame, name: str) -> pd.Series:
