@@ -377,11 +377,12 @@ def resolved(exp: Experiment, controller_cfg: DictConfig) -> tuple[dict[str, Any
     return full, inputs, tracking.config_hash(full, inputs)
 
 
-def decide(exp: Experiment, controller_cfg: DictConfig, key: str) -> Job:
-    """Key the run on its config and input files; find a FINISHED run to skip for, or an interrupted
-    learner to resume (a killed one, left RUNNING, is marked KILLED)."""
+def decide(exp: Experiment, controller_cfg: DictConfig, key: str,
+           keyed: tuple[dict[str, Any], dict[str, str], str]) -> Job:
+    """From the run's :func:`resolved` config, input digests and key, find a FINISHED run to skip for, or
+    an interrupted learner to resume (a killed one, left RUNNING, is marked KILLED)."""
     cfg = exp.cfg
-    full, inputs, h = resolved(exp, controller_cfg)
+    full, inputs, h = keyed
     job = Job(controller_cfg.name, f"{controller_cfg.name}-{cfg.program.name}-K{cfg.lookahead}", controller_cfg,
               full, inputs, h)
     prev = tracking.previous_runs(h)
@@ -411,10 +412,10 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str, ref: f
     Jobs of the same config (a deterministic controller in a ``seed`` sweep: the seed is not part of
     its key) run one at a time: the later ones find the first's run and skip.
     """
-    h = resolved(exp, controller_cfg)[2]
-    with tracking.held(tracking.store_lock(exp.cfg.mlflow.tracking_uri, f"run-{h}"),
+    keyed = resolved(exp, controller_cfg)
+    with tracking.held(tracking.store_lock(exp.cfg.mlflow.tracking_uri, f"run-{keyed[2]}"),
                        "an identical run another job is making"):
-        job = decide(exp, controller_cfg, key)
+        job = decide(exp, controller_cfg, key, keyed)
         if job.done is None:
             return make_run(exp, job, ref)
     r = job.done
