@@ -107,35 +107,36 @@ def load_runs(store: str) -> pd.DataFrame:
     return out
 
 
+def _left_out(runs: pd.DataFrame, mask: pd.Series, why: str) -> tuple[pd.DataFrame, list[str]]:
+    """``runs`` without those of ``mask``, and a note naming them (none when there are none)."""
+    out = runs.index[mask]
+    if not len(out):
+        return runs, []
+    return runs.drop(index=out), [f"{len(out)} {why}: {', '.join(runs.loc[out, 'run_id'])}"]
+
+
+def _param(runs: pd.DataFrame, name: str, default: str) -> pd.Series:
+    col = f"params.{name}"
+    return runs[col].fillna(default) if col in runs else pd.Series(default, index=runs.index)
+
+
 def _without_test_selected(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
     """Leave out learner runs that validated on their test days (made before the validation split:
     a learning curve, ``val/cost_mean``, but no tag ``val_days``), and say so."""
-    none = pd.Series(False, index=runs.index)
-    validated = runs["metrics.val/cost_mean"].notna() if "metrics.val/cost_mean" in runs else none
-    tagged = runs["tags.val_days"].notna() if "tags.val_days" in runs else none
-    old = runs.index[validated & ~tagged]
-    if not len(old):
-        return runs, []
-    note = (f"{len(old)} learner run(s) that chose their checkpoint on the test days (before days.val): "
-            f"{', '.join(runs.loc[old, 'run_id'])}")
-    return runs.drop(index=old), [note]
+    validated = _metric(runs, "val/cost_mean").notna()
+    tagged = runs["tags.val_days"].notna() if "tags.val_days" in runs else pd.Series(False, index=runs.index)
+    return _left_out(runs, validated & ~tagged,
+                     "learner run(s) that chose their checkpoint on the test days (before days.val)")
 
 
 def _paper_setting_only(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
     """Leave out runs under a robustness condition (a forecast other than perfect, a plant other than the
     model, another test site): the paper's tables compare controllers with perfect information on the
     model, and such a run shares its cell and its baseline with the paper's.  Say so."""
-    def param(name: str, default: str) -> pd.Series:
-        col = f"params.{name}"
-        return runs[col].fillna(default) if col in runs else pd.Series(default, index=runs.index)
-
-    other = runs.index[(param("forecast.name", "perfect") != "perfect") | (param("plant.name", "nominal") != "nominal")
-                       | (param("test_data.name", "") != "")]
-    if not len(other):
-        return runs, []
-    note = (f"{len(other)} run(s) under a robustness condition (forecast, plant or test site other than the "
-            f"paper's; tag condition): {', '.join(runs.loc[other, 'run_id'])}")
-    return runs.drop(index=other), [note]
+    other = ((_param(runs, "forecast.name", "perfect") != "perfect")
+             | (_param(runs, "plant.name", "nominal") != "nominal") | (_param(runs, "test_data.name", "") != ""))
+    return _left_out(runs, other, "run(s) under a robustness condition (forecast, plant or test site other than "
+                                  "the paper's; tag condition)")
 
 
 def _metric(runs: pd.DataFrame, name: str) -> pd.Series:
