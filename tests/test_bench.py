@@ -32,3 +32,14 @@ def test_bench_rejects_zero_repeats(capsys):
     with pytest.raises(SystemExit):
         bench.main(["mpc", "--repeats", "0"])
     assert "--repeats 0: expected at least 1" in capsys.readouterr().err
+
+
+def test_bench_learner_sections_get_the_seeds_from_first_seed_on(monkeypatch):
+    got = {}
+    monkeypatch.setattr(bench, "reference_s", lambda: 0.0)
+    for name in ("dpc", "mpccl", "rlc"):
+        monkeypatch.setattr(bench, f"bench_{name}", lambda *a, _n=name, seeds, **k: got.update({_n: list(seeds)}) or [])
+    bench.main(["dpc", "mpccl", "rlc", "--seeds", "2", "--first-seed", "1"])
+    assert got == {"dpc": [1, 2], "mpccl": [1, 2], "rlc": [1, 2]}
+    with pytest.raises(SystemExit):
+        bench.main(["rlc", "--first-seed", "-1"])

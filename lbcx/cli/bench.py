@@ -37,7 +37,9 @@ MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   ``--repeats`` times.
 * ``rlc``: environment steps per second, then PPO on TOU K=3 with the test error
   after 15, 30 and 60 minutes of training (target: within 10% of OPT by 3,600 s) of
-  the policy best on the validation days, which is what ``run.py`` tests.
+  the policy best on the validation days, which is what ``run.py`` tests; ``--seeds N``
+  trains N seeds one after the other and adds the mean and 95% interval at the last milestone.
+  ``--first-seed S`` starts the seeds of all three learner sections at S.
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -170,7 +173,7 @@ DPC_BENCH = ("trainer.lr=2e-3", "trainer.batch_days=8")
 
 
 def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 70, overrides: tuple[str, ...] = DPC_BENCH,
-              seeds: int = 1) -> list[dict[str, Any]]:
+              seeds: Sequence[int] = (0,)) -> list[dict[str, Any]]:
     """Train DPC on the training days, choose its checkpoint on the validation days, test on August:
     curve, wall time, relative error vs OPT; one row per seed, then their mean and 95% interval."""
     from lbcx.controllers.dpc import DPC
@@ -184,7 +187,7 @@ def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 70, overrides: tup
     opt_cost, opt_val = (simulate(OPT(exp.building, progress=False), sc, exp.building, workers=2).daily_cost.mean()
                          for sc in (test, val))
     rows = []
-    for seed in range(seeds):
+    for seed in seeds:
         dpc = experiment(seed).controller()
         assert isinstance(dpc, DPC)
         tic = time.perf_counter()
@@ -262,7 +265,8 @@ def bench_parallel(epochs: int = 6, repeats: int = 1) -> list[dict[str, Any]]:
 MPCCL_TARGETS = {"train_s": 1200.0, "vs_mpc48": 0.01, "below_mpc12": 0.15}
 
 
-def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8, seeds: int = 1) -> list[dict[str, Any]]:
+def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8,
+                seeds: Sequence[int] = (0,)) -> list[dict[str, Any]]:
     """MPC-CL on TOU: where a training step's time goes, then a training run per K.
 
     Per layer call (all training days in one batch): forward solve and backward (diffcp's
@@ -270,14 +274,14 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8, see
     ``dpc`` section).  Then ``epochs`` epochs over the training days in batches of
     ``batch_days`` with the trainer's defaults, the learning curve (episodes,
     seconds, validation cost on the validation days), and the test cost against
-    OPT, MPC-C and MPC at the same K and at K=48; ``seeds`` training runs per K,
+    OPT, MPC-C and MPC at the same K and at K=48; a training run per seed of ``seeds`` and K,
     then their mean and 95% interval.
     """
 
     rows: list[dict[str, Any]] = []
     for K in lookaheads:
         k_rows = []
-        for seed in range(seeds):
+        for seed in seeds:
             k_rows.append(_mpccl_run(K, epochs, batch_days, seed))
             print(pd.DataFrame(k_rows[-1:]).to_string(index=False), flush=True)
         rows += k_rows + over_seeds(k_rows, ("vs_mpc48", "below_mpc_same_K", "train_s"))
@@ -341,17 +345,21 @@ def _baselines(building: Any, test: Any, K: int) -> dict[str, float]:
 RLC_BENCH = ("trainer.lr=3e-4",)
 
 
-def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3,
-              overrides: tuple[str, ...] = ()) -> list[dict[str, Any]]:
+def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3, overrides: tuple[str, ...] = (),
+              seeds: Sequence[int] = (0,)) -> list[dict[str, Any]]:
     """RLC on TOU K=3: environment steps per second, then PPO with the test error at wall-clock milestones.
 
     ``overrides``: config overrides after the bench's own (e.g. ``trainer.grad_clip=0.5``), to
-    time a trainer variant exactly as the default is timed.
+    time a trainer variant exactly as the default is timed.  One training run per seed of
+    ``seeds``, one after the other; then the mean and 95% interval at the last milestone.
     """
     from lbcx.envs import SmallOfficeEnv
 
-    exp = build(compose_config([f"program={program}", f"lookahead={K}", "progress=false", "controller=rlc",
-                                "trainer.iterations=null", *RLC_BENCH, *overrides]))
+    def experiment(seed: int) -> Any:
+        return build(compose_config([f"program={program}", f"lookahead={K}", "progress=false", "controller=rlc",
+                                     "trainer.iterations=null", f"seed={seed}", *RLC_BENCH, *overrides]))
+
+    exp = experiment(seeds[0])
     train, val, test = (exp.scenario(s) for s in ("train", "val", "test"))
     env = SmallOfficeEnv(lookahead=K, scenario=train, building=exp.building)
     env.reset(seed=0)
@@ -363,25 +371,27 @@ def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3,
             env.reset()
     env_sps = n / (time.perf_counter() - tic)
     opt_cost = simulate(OPT(exp.building, progress=False), test, exp.building, workers=2).daily_cost.mean()
-    rlc = exp.controller()
-    rows = []
-    for m in sorted(minutes):
-        rlc.cfg["wall_s"] = 60.0 * m  # cumulative: a second fit() continues to the larger budget
-        # As run.py trains: validation on the validation days every val_every iterations and at the
-        # last, the best-validated policy kept and tested on the test days.
-        rlc.fit(train, None, val=val)
-        last = rlc.history[-1]
-        tested = simulate(rlc, test, exp.building, K).daily_cost.mean()
-        variant = ", ".join([f"K={K}, {m:g} min", *overrides])
-        rows.append({"bench": f"RLC {program}", "variant": variant, "train_s": round(last["wall_s"], 0),
-                     "iterations": len(rlc.history), "env_steps": int(last["env_steps"]),
-                     "ppo_env_steps_per_s": round(last["env_steps"] / last["wall_s"]),
-                     "env_steps_per_s": round(env_sps), "rel_error_vs_opt": round(float(tested / opt_cost - 1), 4),
-                     "best_val_cost": round(float(score(rlc.history, by_val=True)), 2),
-                     "target_rel_error": 0.10, "paper_rel_error": 0.101, "paper_train_s": 14400.0})
-        print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
-    rlc.close()
-    return rows
+    rows, last_rows = [], []
+    for seed in seeds:
+        rlc = experiment(seed).controller()
+        for m in sorted(minutes):
+            rlc.cfg["wall_s"] = 60.0 * m  # cumulative: a second fit() continues to the larger budget
+            # As run.py trains: validation on the validation days every val_every iterations and at the
+            # last, the best-validated policy kept and tested on the test days.
+            rlc.fit(train, None, val=val)
+            last = rlc.history[-1]
+            tested = simulate(rlc, test, exp.building, K).daily_cost.mean()
+            variant = ", ".join([f"K={K}, {m:g} min, seed {seed}", *overrides])
+            rows.append({"bench": f"RLC {program}", "variant": variant, "train_s": round(last["wall_s"], 0),
+                         "iterations": len(rlc.history), "env_steps": int(last["env_steps"]),
+                         "ppo_env_steps_per_s": round(last["env_steps"] / last["wall_s"]),
+                         "env_steps_per_s": round(env_sps), "rel_error_vs_opt": round(float(tested / opt_cost - 1), 4),
+                         "best_val_cost": round(float(score(rlc.history, by_val=True)), 2),
+                         "target_rel_error": 0.10, "paper_rel_error": 0.101, "paper_train_s": 14400.0})
+            print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
+        rlc.close()
+        last_rows.append(rows[-1])
+    return rows + over_seeds(last_rows, ("rel_error_vs_opt", "train_s"))
 
 
 def reference_s(repeats: int = 3) -> float:
@@ -425,7 +435,10 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--mpccl-epochs", type=int, default=9)
     parser.add_argument("--dpc-epochs", type=int, default=70)
     parser.add_argument("--seeds", type=int, default=1,
-                        help="dpc and mpccl sections: training runs per setting (then their mean and 95%% interval)")
+                        help="dpc, mpccl and rlc sections: training runs per setting (then their mean and 95%% "
+                             "interval)")
+    parser.add_argument("--first-seed", type=int, default=0,
+                        help="the seeds are first-seed, first-seed + 1, ... (to add seeds to an earlier table)")
     parser.add_argument("--parallel-epochs", type=int, default=6, help="parallel section: DPC epochs per run")
     parser.add_argument("--rlc-minutes", nargs="*", type=float, default=[15, 30, 60],
                         help="RLC wall-clock training milestones (minutes)")
@@ -435,6 +448,9 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     sections = args.sections or list(SECTIONS)
     if args.repeats < 1:
         parser.error(f"--repeats {args.repeats}: expected at least 1")
+    if args.seeds < 1 or args.first_seed < 0:
+        parser.error(f"--seeds {args.seeds} --first-seed {args.first_seed}: expected at least 1 and 0")
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
     if unknown := sorted(set(sections) - set(SECTIONS)):
         parser.error(f"unknown section(s) {unknown}; expected any of {list(SECTIONS)}")
     rows: list[dict[str, Any]] = [{"bench": "machine", "variant": "reference workload, before",
@@ -446,14 +462,14 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     if "mpc" in sections:
         rows += bench_mpc(args.programs, args.days, args.lookaheads, tuple(args.mpc), args.repeats)
     if "dpc" in sections:
-        rows += bench_dpc(epochs=args.dpc_epochs, seeds=args.seeds)
+        rows += bench_dpc(epochs=args.dpc_epochs, seeds=seeds)
     if "parallel" in sections:
         rows += bench_parallel(args.parallel_epochs, args.repeats)
     if "mpccl" in sections:
         rows += bench_mpccl([k for k in args.lookaheads if k <= 12] or [3], epochs=args.mpccl_epochs,
-                            seeds=args.seeds)
+                            seeds=seeds)
     if "rlc" in sections:
-        rows += bench_rlc(args.rlc_minutes, overrides=tuple(args.rlc_override))
+        rows += bench_rlc(args.rlc_minutes, overrides=tuple(args.rlc_override), seeds=seeds)
     rows.append({"bench": "machine", "variant": "reference workload, after",
                  "reference_s": round(reference_s(), 3)})
     table = pd.DataFrame(rows)
