@@ -10,7 +10,8 @@ import mlflow
 import pandas as pd
 import pytest
 
-from lbcx.cli.reports import figures, load_runs, missing_runs, report, tables
+from lbcx.cli.reports import figures, missing_runs, report, tables
+from lbcx.cli.runs import load_runs
 
 ROOT = Path(__file__).resolve().parents[1]
 

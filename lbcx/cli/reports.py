@@ -45,14 +45,13 @@ import numpy as np
 import pandas as pd
 
 from lbcx.cli.compare import daily_costs, find_cell, paper_claims, table_comparisons, table_wins
+from lbcx.cli.runs import load_runs, metric, table_rel_error
 from lbcx.paper import TEST_S, TRAIN_S
 from lbcx.plots import K_FREE, PROGRAMS, fig_hottest_day, fig_rel_error, headless, save
-from lbcx.stats import fmt, seed_interval
 
 log = logging.getLogger(__name__)
 
 LEARNERS = ("dpc", "rlc", "mpccl")
-#: Controllers whose results do not depend on the lookahead K: a run of one fills its cell at any K.
 
 
 def paper_grid() -> dict[str, list[int]]:
@@ -64,86 +63,6 @@ def paper_grid() -> dict[str, list[int]]:
     return {str(k): [int(x) for x in v] for k, v in OmegaConf.load(CONF_DIR / "experiment" / "paper.yaml").grid.items()}
 
 
-def load_runs(store: str) -> pd.DataFrame:
-    """Newest FINISHED run per (program, controller, lookahead, seed) in every ``lbcx-*`` experiment, of one
-    setting per program: the building, data and days (tag ``baseline_key``) with the most
-    (controller, lookahead) cells, ties to the newest.  A one-day run on another site beside the paper
-    grid (with the OPT run it brings along, which is newer than the grid's) is left out, and said to
-    be (``runs.attrs["left_out"]``), rather than mixed into its tables.
-
-    Column ``lookahead`` is <NA> for the ``K_FREE`` controllers: each is one cell per setting, its
-    newest run, whatever K it was launched with (tag ``lookahead``: OPT computed as the baseline of
-    ``python run.py`` carries the default K=12, parallel jobs of a grid may each have computed one).
-    """
-    if store.startswith("sqlite:///") and not Path(store.removeprefix("sqlite:///")).is_file():
-        raise FileNotFoundError(f"--store {store}: no such file (a new, empty store would report nothing)")
-    mlflow.set_tracking_uri(store)
-    exps = [e.experiment_id for e in mlflow.search_experiments() if e.name.startswith("lbcx-")]
-    if not exps:
-        return pd.DataFrame()
-    runs = mlflow.search_runs(experiment_ids=exps, filter_string="attributes.status = 'FINISHED'",
-                              order_by=["attributes.start_time DESC"])
-    if runs.empty:
-        return runs
-    runs = runs.rename(columns={"tags.controller": "controller", "tags.program": "program"})
-    runs, left_out = _without_test_selected(runs)
-    runs, other = _paper_setting_only(runs)
-    left_out += other
-    runs["lookahead"] = runs["tags.lookahead"].astype(int).astype("Int64").mask(runs["controller"].isin(K_FREE))
-    key = runs["tags.baseline_key"] if "tags.baseline_key" in runs else pd.Series("", index=runs.index)
-    keep = pd.Series(True, index=runs.index)
-    for prog, grp in runs.groupby("program", sort=True):  # newest first within each program
-        cells = grp.assign(key=key[grp.index]).drop_duplicates(["key", "controller", "lookahead"])
-        counts = cells["key"].value_counts(sort=False)  # keys in order of first (newest) appearance
-        ref = counts.index[int(np.argmax(counts.to_numpy()))]
-        other = grp.index[key[grp.index] != ref]
-        keep[other] = False
-        if len(other):
-            left_out.append(f"{prog}: {len(other)} finished run(s) of another building, data or days than the "
-                            f"{counts[ref]} cells of baseline_key {ref}: {', '.join(runs.loc[other, 'run_id'])}")
-    runs["seed"] = runs["tags.seed"].fillna(0).astype(int) if "tags.seed" in runs else 0
-    out = runs[keep].drop_duplicates(["program", "controller", "lookahead", "seed"]).reset_index(drop=True)
-    out.attrs["left_out"] = left_out
-    return out
-
-
-def _left_out(runs: pd.DataFrame, mask: pd.Series, why: str) -> tuple[pd.DataFrame, list[str]]:
-    """``runs`` without those of ``mask``, and a note naming them (none when there are none)."""
-    out = runs.index[mask]
-    if not len(out):
-        return runs, []
-    return runs.drop(index=out), [f"{len(out)} {why}: {', '.join(runs.loc[out, 'run_id'])}"]
-
-
-def _param(runs: pd.DataFrame, name: str, default: str) -> pd.Series:
-    col = f"params.{name}"
-    return runs[col].fillna(default) if col in runs else pd.Series(default, index=runs.index)
-
-
-def _without_test_selected(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
-    """Leave out learner runs that validated on their test days (made before the validation split:
-    a learning curve, ``val/cost_mean``, but no tag ``val_days``), and say so."""
-    validated = _metric(runs, "val/cost_mean").notna()
-    tagged = runs["tags.val_days"].notna() if "tags.val_days" in runs else pd.Series(False, index=runs.index)
-    return _left_out(runs, validated & ~tagged,
-                     "learner run(s) that chose their checkpoint on the test days (before days.val)")
-
-
-def _paper_setting_only(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
-    """Leave out runs under a robustness condition (a forecast other than perfect, a plant other than the
-    model, another test site): the paper's tables compare controllers with perfect information on the
-    model, and such a run shares its cell and its baseline with the paper's.  Say so."""
-    other = ((_param(runs, "forecast.name", "perfect") != "perfect")
-             | (_param(runs, "plant.name", "nominal") != "nominal") | (_param(runs, "test_data.name", "") != ""))
-    return _left_out(runs, other, "run(s) under a robustness condition (forecast, plant or test site other than "
-                                  "the paper's; tag condition)")
-
-
-def _metric(runs: pd.DataFrame, name: str) -> pd.Series:
-    col = f"metrics.{name}"
-    return runs[col] if col in runs else pd.Series(np.nan, index=runs.index)
-
-
 def table_time(runs: pd.DataFrame) -> pd.DataFrame:
     """Table 2: train and test time per controller and lookahead, ours beside the paper's (one row per
     K-free controller, with no lookahead)."""
@@ -153,8 +72,8 @@ def table_time(runs: pd.DataFrame) -> pd.DataFrame:
         row: dict[str, object] = {"controller": ctrl, "lookahead": k}
         for prog in PROGRAMS:
             r = grp[grp["program"] == prog]
-            train = _metric(r, "train/time_s")
-            test = _metric(r, "test/time_per_day_s")
+            train = metric(r, "train/time_s")
+            test = metric(r, "test/time_per_day_s")
             row[f"{prog}_train_s"] = float(train.mean()) if len(r) else np.nan
             row[f"{prog}_test_s"] = float(test.mean()) if len(r) else np.nan
             row[f"{prog}_paper_train_s"] = TRAIN_S.get(key, {}).get(prog, np.nan)
@@ -164,28 +83,6 @@ def table_time(runs: pd.DataFrame) -> pd.DataFrame:
     if len(out):
         out["lookahead"] = out["lookahead"].astype("Int64")
     return out
-
-
-def table_rel_error(runs: pd.DataFrame) -> pd.DataFrame:
-    """Relative error vs OPT per program, controller and lookahead (Figure 7's numbers): the mean over
-    the cell's seeds, its 95% interval (``rel_low``, ``rel_high``; none for one seed) and ``seeds``;
-    ``run_id`` is the newest seed's run, ``run_ids`` all of them."""
-    per_run = runs[["program", "controller", "lookahead", "run_id"]].assign(
-        rel=_metric(runs, "test/rel_error_vs_opt").to_numpy(), cost=_metric(runs, "test/cost_mean").to_numpy(),
-        tpd=_metric(runs, "test/time_per_day_s").to_numpy())
-    rows = []
-    for (prog, ctrl, k), g in per_run.groupby(["program", "controller", "lookahead"], dropna=False, sort=True):
-        mean, low, high, n = seed_interval(g["rel"])
-        rows.append({"program": prog, "controller": ctrl, "lookahead": k, "rel_error_vs_opt": mean,
-                     "rel_low": low, "rel_high": high, "seeds": n,
-                     "rel_error (95% CI over seeds)": fmt(mean, low, high, 4), "cost_mean": g["cost"].mean(),
-                     "time_per_day_s": g["tpd"].mean(), "run_id": g["run_id"].iloc[0],
-                     "run_ids": ",".join(g["run_id"])})
-    out = pd.DataFrame(rows, columns=["program", "controller", "lookahead", "rel_error_vs_opt", "rel_low", "rel_high",
-                                      "seeds", "rel_error (95% CI over seeds)", "cost_mean", "time_per_day_s",
-                                      "run_id", "run_ids"])
-    out["lookahead"] = out["lookahead"].astype("Int64")
-    return out.reset_index(drop=True)
 
 
 def table_best(rel: pd.DataFrame) -> pd.DataFrame:
@@ -258,7 +155,7 @@ def _fig_best(best: pd.DataFrame, runs: pd.DataFrame):
     if not len(best):
         return None
     ids = {i for ids in best["run_ids"] for i in ids.split(",")}
-    seeds = runs[runs["run_id"].isin(ids)].assign(rel=_metric(runs, "test/rel_error_vs_opt"))
+    seeds = runs[runs["run_id"].isin(ids)].assign(rel=metric(runs, "test/rel_error_vs_opt"))
     fig, ax = plt.subplots(figsize=(9, 4))
     sns.barplot(data=seeds, x="program", y="rel", hue="controller", errorbar=("ci", 95), seed=0, ax=ax,
                 order=[p for p in PROGRAMS if p in set(seeds["program"])])

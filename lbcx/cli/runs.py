@@ -1,0 +1,174 @@
+"""The store's finished runs as tables, for the reports: which runs count, and each cell's error over seeds.
+
+* :func:`load_runs`: the paper's setting (perfect forecasts, the model as the plant, the training
+  site), one run per (program, controller, lookahead, seed);
+* :func:`load_condition_runs`: the robustness conditions (``conf/condition``, tag ``condition``), one
+  run per (condition, program, controller, lookahead, seed), with each condition's family and
+  severity;
+* :func:`table_rel_error`: per cell, the error vs OPT as the mean and 95% interval over its seeds.
+
+Runs that would mislead a table are left out and named (``runs.attrs["left_out"]``), never dropped
+silently.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mlflow
+import numpy as np
+import pandas as pd
+
+from lbcx.plots import K_FREE
+from lbcx.stats import fmt, seed_interval
+
+
+def finished_runs(store: str) -> tuple[pd.DataFrame, list[str]]:
+    """Every FINISHED run of the ``lbcx-*`` experiments, newest first, with columns ``controller``,
+    ``program``, ``lookahead`` (<NA> for the ``K_FREE`` controllers) and ``seed``; learner runs that
+    chose their checkpoint on the test days are left out, and the note naming them returned."""
+    if store.startswith("sqlite:///") and not Path(store.removeprefix("sqlite:///")).is_file():
+        raise FileNotFoundError(f"--store {store}: no such file (a new, empty store would report nothing)")
+    mlflow.set_tracking_uri(store)
+    exps = [e.experiment_id for e in mlflow.search_experiments() if e.name.startswith("lbcx-")]
+    if not exps:
+        return pd.DataFrame(), []
+    runs = mlflow.search_runs(experiment_ids=exps, filter_string="attributes.status = 'FINISHED'",
+                              order_by=["attributes.start_time DESC"])
+    if runs.empty:
+        return runs, []
+    runs = runs.rename(columns={"tags.controller": "controller", "tags.program": "program"})
+    runs, left_out = _without_test_selected(runs)
+    runs["lookahead"] = runs["tags.lookahead"].astype(int).astype("Int64").mask(runs["controller"].isin(K_FREE))
+    runs["seed"] = runs["tags.seed"].fillna(0).astype(int) if "tags.seed" in runs else 0
+    return runs, left_out
+
+
+def load_runs(store: str) -> pd.DataFrame:
+    """Newest FINISHED run per (program, controller, lookahead, seed) in every ``lbcx-*`` experiment, of one
+    setting per program: the building, data and days (tag ``baseline_key``) with the most
+    (controller, lookahead) cells, ties to the newest.  A one-day run on another site beside the paper
+    grid (with the OPT run it brings along, which is newer than the grid's) is left out, and said to
+    be (``runs.attrs["left_out"]``), rather than mixed into its tables; so are the runs under a
+    robustness condition (:func:`load_condition_runs` has those).
+
+    Column ``lookahead`` is <NA> for the ``K_FREE`` controllers: each is one cell per setting, its
+    newest run, whatever K it was launched with (tag ``lookahead``: OPT computed as the baseline of
+    ``python run.py`` carries the default K=12, parallel jobs of a grid may each have computed one).
+    """
+    runs, left_out = finished_runs(store)
+    if runs.empty:
+        return runs
+    runs, other = _paper_setting_only(runs)
+    runs, keys = _one_setting(runs, ["program"])
+    out = runs.drop_duplicates(["program", "controller", "lookahead", "seed"]).reset_index(drop=True)
+    out.attrs["left_out"] = left_out + other + keys
+    return out
+
+
+def load_condition_runs(store: str) -> pd.DataFrame:
+    """Newest FINISHED run per (condition, program, controller, lookahead, seed), one setting per
+    condition and program as :func:`load_runs` chooses it.  Columns ``condition`` (tag ``condition``;
+    runs without one are ``perfect``), ``family`` (``forecast``, ``plant`` or ``climate``: what the
+    condition changes; ``perfect`` for none) and ``severity`` (the order within a family: the
+    forecast's temperature error in K, persistence after every noise level; the plant's dynamics
+    mismatch; 1 for another test site; 0 for perfect)."""
+    runs, left_out = finished_runs(store)
+    if runs.empty:
+        return runs
+    forecast, plant = _param(runs, "forecast.name", "perfect"), _param(runs, "plant.name", "nominal")
+    site = _param(runs, "test_data.name", "")
+    runs["condition"] = runs["tags.condition"].fillna("perfect") if "tags.condition" in runs else "perfect"
+    runs["family"] = np.select([forecast != "perfect", plant != "nominal", site != ""],
+                               ["forecast", "plant", "climate"], "perfect")
+    noise = pd.to_numeric(_param(runs, "forecast.temp_k", "nan"), errors="coerce")
+    mismatch = pd.to_numeric(_param(runs, "plant.dynamics", "nan"), errors="coerce")
+    runs["severity"] = np.select([forecast == "persistence", forecast != "perfect", plant != "nominal", site != ""],
+                                 [np.inf, noise, mismatch, 1.0], 0.0)
+    runs, keys = _one_setting(runs, ["condition", "program"])
+    out = runs.drop_duplicates(["condition", "program", "controller", "lookahead", "seed"]).reset_index(drop=True)
+    out.attrs["left_out"] = left_out + keys
+    return out
+
+
+def _one_setting(runs: pd.DataFrame, by: list[str]) -> tuple[pd.DataFrame, list[str]]:
+    """Per group of ``by``, the runs of the baseline key with the most (controller, lookahead) cells (ties
+    to the newest); the others left out and named."""
+    key = runs["tags.baseline_key"] if "tags.baseline_key" in runs else pd.Series("", index=runs.index)
+    keep = pd.Series(True, index=runs.index)
+    notes = []
+    for group, grp in runs.groupby(by, sort=True):  # newest first within each group
+        cells = grp.assign(key=key[grp.index]).drop_duplicates(["key", "controller", "lookahead"])
+        counts = cells["key"].value_counts(sort=False)  # keys in order of first (newest) appearance
+        ref = counts.index[int(np.argmax(counts.to_numpy()))]
+        other = grp.index[key[grp.index] != ref]
+        keep[other] = False
+        if len(other):
+            name = "/".join(str(g) for g in (group if isinstance(group, tuple) else (group,)))
+            notes.append(f"{name}: {len(other)} finished run(s) of another building, data or days than the "
+                         f"{counts[ref]} cells of baseline_key {ref}: {', '.join(runs.loc[other, 'run_id'])}")
+    return runs[keep], notes
+
+
+def _left_out(runs: pd.DataFrame, mask: pd.Series, why: str) -> tuple[pd.DataFrame, list[str]]:
+    """``runs`` without those of ``mask``, and a note naming them (none when there are none)."""
+    out = runs.index[mask]
+    if not len(out):
+        return runs, []
+    return runs.drop(index=out), [f"{len(out)} {why}: {', '.join(runs.loc[out, 'run_id'])}"]
+
+
+
+def _param(runs: pd.DataFrame, name: str, default: str) -> pd.Series:
+    col = f"params.{name}"
+    return runs[col].fillna(default) if col in runs else pd.Series(default, index=runs.index)
+
+
+
+def _without_test_selected(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
+    """Leave out learner runs that validated on their test days (made before the validation split:
+    a learning curve, ``val/cost_mean``, but no tag ``val_days``), and say so."""
+    validated = metric(runs, "val/cost_mean").notna()
+    tagged = runs["tags.val_days"].notna() if "tags.val_days" in runs else pd.Series(False, index=runs.index)
+    return _left_out(runs, validated & ~tagged,
+                     "learner run(s) that chose their checkpoint on the test days (before days.val)")
+
+
+
+def _paper_setting_only(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
+    """Leave out runs under a robustness condition (a forecast other than perfect, a plant other than the
+    model, another test site): the paper's tables compare controllers with perfect information on the
+    model, and such a run shares its cell and its baseline with the paper's.  Say so."""
+    other = ((_param(runs, "forecast.name", "perfect") != "perfect")
+             | (_param(runs, "plant.name", "nominal") != "nominal") | (_param(runs, "test_data.name", "") != ""))
+    return _left_out(runs, other, "run(s) under a robustness condition (forecast, plant or test site other than "
+                                  "the paper's; tag condition)")
+
+
+
+def metric(runs: pd.DataFrame, name: str) -> pd.Series:
+    col = f"metrics.{name}"
+    return runs[col] if col in runs else pd.Series(np.nan, index=runs.index)
+
+
+
+def table_rel_error(runs: pd.DataFrame) -> pd.DataFrame:
+    """Relative error vs OPT per program, controller and lookahead (Figure 7's numbers): the mean over
+    the cell's seeds, its 95% interval (``rel_low``, ``rel_high``; none for one seed) and ``seeds``;
+    ``run_id`` is the newest seed's run, ``run_ids`` all of them."""
+    per_run = runs[["program", "controller", "lookahead", "run_id"]].assign(
+        rel=metric(runs, "test/rel_error_vs_opt").to_numpy(), cost=metric(runs, "test/cost_mean").to_numpy(),
+        tpd=metric(runs, "test/time_per_day_s").to_numpy())
+    rows = []
+    for (prog, ctrl, k), g in per_run.groupby(["program", "controller", "lookahead"], dropna=False, sort=True):
+        mean, low, high, n = seed_interval(g["rel"])
+        rows.append({"program": prog, "controller": ctrl, "lookahead": k, "rel_error_vs_opt": mean,
+                     "rel_low": low, "rel_high": high, "seeds": n,
+                     "rel_error (95% CI over seeds)": fmt(mean, low, high, 4), "cost_mean": g["cost"].mean(),
+                     "time_per_day_s": g["tpd"].mean(), "run_id": g["run_id"].iloc[0],
+                     "run_ids": ",".join(g["run_id"])})
+    out = pd.DataFrame(rows, columns=["program", "controller", "lookahead", "rel_error_vs_opt", "rel_low", "rel_high",
+                                      "seeds", "rel_error (95% CI over seeds)", "cost_mean", "time_per_day_s",
+                                      "run_id", "run_ids"])
+    out["lookahead"] = out["lookahead"].astype("Int64")
+    return out.reset_index(drop=True)
