@@ -10,8 +10,9 @@ import mlflow
 import pandas as pd
 import pytest
 
+from lbcx.cli import robustness
 from lbcx.cli.reports import figures, missing_runs, report, tables
-from lbcx.cli.runs import load_runs
+from lbcx.cli.runs import load_condition_runs, load_runs
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -231,10 +232,10 @@ def test_hottest_day_legends_leave_the_data_clear_and_name_every_line(tmp_path, 
                           "T_supply", "p_chiller", "p_fan", "p_total", "limit"}, name
 
 
-def _daily(folder: Path, costs) -> Path:
+def _daily(folder: Path, costs, temps=30.0) -> Path:
     folder.mkdir(parents=True)
     dates = [f"2020-08-{d + 1:02d}" for d in range(len(costs))]
-    pd.DataFrame({"date": dates, "cost": costs, "mean_T_oa": 30.0}).to_csv(folder / "daily.csv", index=False)
+    pd.DataFrame({"date": dates, "cost": costs, "mean_T_oa": temps}).to_csv(folder / "daily.csv", index=False)
     return folder
 
 
@@ -289,3 +290,56 @@ def test_runs_under_a_robustness_condition_stay_out_of_the_paper_tables(tmp_path
     runs = load_runs(store)
     assert paper in set(runs["run_id"]) and noisy not in set(runs["run_id"])
     assert "under a robustness condition" in runs.attrs["left_out"][0] and noisy in runs.attrs["left_out"][0]
+
+
+def _condition_run(tmp_path: Path, condition: str, controller: str, lookahead: int, key: str, costs, opt,
+                   params: dict) -> str:
+    """A FINISHED run under ``condition``: daily costs ``costs`` (hottest last), its error vs ``opt``."""
+    days = _daily(tmp_path / f"{condition}-{controller}", costs, temps=[26.0, 27.0, 28.0, 29.0, 33.0])
+    run = _fake_run("tou", controller, lookahead, key, sum(costs) / len(costs), sum(costs) / sum(opt) - 1, days,
+                    tags={"condition": condition})
+    for name, value in params.items():
+        mlflow.MlflowClient().log_param(run, name, value)
+    return run
+
+
+def test_robustness_section_regret_ranking_and_findings(tmp_path, monkeypatch):
+    """MPC-48 beats RBC with perfect information (1% against 10% regret) but not under a noisy forecast
+    (20%); under plant mismatch (its own OPT, another baseline key) it stays ahead.  The section's
+    numbers, the swap, and the findings in words, from the store alone."""
+    monkeypatch.chdir(tmp_path)
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    opt = [800.0, 900.0, 1000.0, 1100.0, 1200.0]
+    conditions = {"perfect": ("k", {}, 1.01),
+                  "noise_mid": ("k", {"forecast.name": "noisy", "forecast.temp_k": "1.0"}, 1.2),
+                  "mismatch_mid": ("m", {"plant.name": "perturbed", "plant.dynamics": "0.05"}, 1.02)}
+    for cond, (key, params, mpc) in conditions.items():
+        _condition_run(tmp_path, cond, "opt", 12, key, opt, opt, params)
+        _condition_run(tmp_path, cond, "rbc", 12, key, [c * 1.1 for c in opt], opt, params)
+        hot = 1.05 if cond == "perfect" else mpc  # on the hottest day only, perfect information costs MPC 5%
+        _condition_run(tmp_path, cond, "mpc", 48, key, [c * mpc for c in opt[:4]] + [opt[4] * hot], opt, params)
+    runs = load_condition_runs(store)
+    families = runs.drop_duplicates("condition").set_index("condition")[["family", "severity"]]
+    assert families.to_dict("index") == {"perfect": {"family": "perfect", "severity": 0.0},
+                                         "noise_mid": {"family": "forecast", "severity": 1.0},
+                                         "mismatch_mid": {"family": "plant", "severity": 0.05}}
+    assert set(load_runs(store)["tags.condition"]) == {"perfect"}  # the paper's tables keep perfect information
+
+    index = report(store, tmp_path / "out")
+    regret = pd.read_csv(tmp_path / "out" / "robustness_regret.csv").set_index(["condition", "cell"])["regret"]
+    assert regret[("noise_mid", "mpc-48")] == pytest.approx(0.2)
+    assert regret[("mismatch_mid", "mpc-48")] == pytest.approx(0.02)  # against the perturbed plant's OPT
+    assert regret[("perfect", "mpc-48")] == pytest.approx((3800 * 1.01 + 1200 * 1.05) / 5000 - 1)
+    assert regret[(robustness.HOTTEST, "mpc-48")] == pytest.approx(0.05)  # 2020-08-05 alone
+    forecast = pd.read_csv(tmp_path / "out" / "robustness_forecast.csv")
+    assert list(forecast.columns) == ["program", "cell", "perfect", "noise_mid"]
+    assert list(forecast["cell"]) == ["rbc", "mpc-48"] and forecast["noise_mid"].iloc[1] == "0.2000 [0.2000, 0.2000]"
+    swaps = pd.read_csv(tmp_path / "out" / "robustness_ranking.csv")
+    assert swaps[["condition", "ahead", "behind", "rank_perfect", "rank", "supported"]].values.tolist() == [
+        ["noise_mid", "mpc-48", "rbc", 1, 2, True]]
+    found = (tmp_path / "out" / "robustness_findings.md").read_text()
+    assert "TOU, forecast error (noise_mid): rbc degrades least (regret +0.0 points on average), mpc-48 most" in found
+    assert "TOU under noise_mid: rbc overtakes mpc-48 (mpc-48 rank 1 -> 2" in found
+    text = index.read_text()
+    assert "# Robustness" in text and "![fig_robust_forecast.png]" in text and "![fig_robust_plant.png]" in text

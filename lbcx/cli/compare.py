@@ -161,6 +161,11 @@ def _mean_difference(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray
     return a.mean(axis=axis) - b.mean(axis=axis)
 
 
+def hottest_fifth(days: pd.DataFrame) -> pd.Series:
+    """The days (rows) whose mean outdoor temperature is in the top fifth of ``days``."""
+    return days["mean_T_oa"] >= days["mean_T_oa"].quantile(0.8)
+
+
 def _hottest_pc_days(rel: pd.DataFrame, daily: dict[Cell, pd.DataFrame]) -> tuple[str, str]:
     opt = find_cell(daily, "pc", "opt")
     best = rel[(rel["program"] == "pc") & rel["controller"].isin(("dpc", "rlc"))].dropna(subset=["rel_error_vs_opt"])
@@ -171,7 +176,7 @@ def _hottest_pc_days(rel: pd.DataFrame, daily: dict[Cell, pd.DataFrame]) -> tupl
         k = g.loc[g["rel_error_vs_opt"].idxmin(), "lookahead"]
         d = find_cell(daily, "pc", c, k).join(opt[["cost"]], rsuffix="_opt", how="inner")
         err = d["cost"] / d["cost_opt"] - 1
-        hot = d["mean_T_oa"] >= d["mean_T_oa"].quantile(0.8)
+        hot = hottest_fifth(d)
         if hot.sum() < 2 or (~hot).sum() < 2:
             return "not enough runs", "needs at least 10 PC test days"
         res = sps.bootstrap((err[hot].to_numpy(), err[~hot].to_numpy()), _mean_difference, vectorized=True,

@@ -27,6 +27,8 @@ tables show none), and writes to ``--out``:
   the best controller (Figures 9-11);
 * ``fig12_pc_daily_cost.png``: PC daily cost of each controller with the daily
   mean outdoor temperature (Figure 12);
+* the robustness section (:mod:`lbcx.cli.robustness`), from the runs under a condition other than
+  perfect information;
 * ``index.md``: every table and figure with a line of context, the list of
   expected runs that are missing (named, never dropped silently), and the runs
   left out because they ran on another building, data or days than most of
@@ -44,8 +46,9 @@ import mlflow
 import numpy as np
 import pandas as pd
 
+from lbcx.cli import robustness
 from lbcx.cli.compare import daily_costs, find_cell, paper_claims, table_comparisons, table_wins
-from lbcx.cli.runs import load_runs, metric, table_rel_error
+from lbcx.cli.runs import load_condition_runs, load_runs, metric, table_rel_error
 from lbcx.paper import TEST_S, TRAIN_S
 from lbcx.plots import K_FREE, PROGRAMS, fig_hottest_day, fig_rel_error, headless, save
 
@@ -281,12 +284,11 @@ def report(store: str, out: Path) -> Path:
     else:
         made = tables(runs, out)
         names = [f"{k}.md" for k in made] + figures(runs, out)
-        for name in names:
-            context = CONTEXT.get(name) or ("Figures 9-11: the hottest test day." if "hottest" in name else
-                                            "Test days on which the row's controller costs less than the "
-                                            "column's (each at its best lookahead)." if "wins_" in name else "")
-            lines += [f"## {name}", "", context, ""]
-            lines += [(out / name).read_text(), ""] if name.endswith(".md") else [f"![{name}]({name})", ""]
+        lines += _entries(out, {name: CONTEXT.get(name) or (
+            "Figures 9-11: the hottest test day." if "hottest" in name else
+            "Test days on which the row's controller costs less than the column's (each at its best "
+            "lookahead)." if "wins_" in name else "") for name in names})
+    lines += _robustness(store, out)
     if runs.attrs.get("left_out"):
         lines += ["## Runs left out", ""] + [f"- {m}" for m in runs.attrs["left_out"]] + [""]
     missing = missing_runs(runs) if not runs.empty else []
@@ -295,6 +297,29 @@ def report(store: str, out: Path) -> Path:
     path = out / "index.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _robustness(store: str, out: Path) -> list[str]:
+    """The robustness section's lines of ``index.md`` (none without runs under a condition)."""
+    runs = load_condition_runs(store)
+    names = robustness.section(runs, out)
+    if not names:
+        return []
+    lines = ["# Robustness: forecast error, plant mismatch, climate shift", "", robustness.INTRO, ""]
+    lines += _entries(out, {name: robustness.CONTEXT.get(name, "") for name in names})
+    if runs.attrs.get("left_out"):
+        lines += ["## Runs left out of the robustness section", ""] + [f"- {m}" for m in runs.attrs["left_out"]]
+    return [*lines, ""]
+
+
+def _entries(out: Path, context: dict[str, str]) -> list[str]:
+    """``index.md``'s lines for the files of ``context`` in ``out``: a heading and the line of context
+    each, then a table's text or a figure's image."""
+    lines = []
+    for name, text in context.items():
+        lines += [f"## {name}", "", text, ""]
+        lines += [(out / name).read_text(), ""] if name.endswith(".md") else [f"![{name}]({name})", ""]
+    return lines
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -142,7 +142,7 @@ def _paper_setting_only(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
     other = ((_param(runs, "forecast.name", "perfect") != "perfect")
              | (_param(runs, "plant.name", "nominal") != "nominal") | (_param(runs, "test_data.name", "") != ""))
     return _left_out(runs, other, "run(s) under a robustness condition (forecast, plant or test site other than "
-                                  "the paper's; tag condition)")
+                                  "the paper's; tag condition), in the robustness section instead")
 
 
 
