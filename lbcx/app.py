@@ -18,6 +18,7 @@ only through :mod:`lbcx.tracking`.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import tempfile
 import time
@@ -400,21 +401,48 @@ def decide(exp: Experiment, controller_cfg: DictConfig, key: str,
                 "git_commit": tracking.git_commit(), "baseline_key": key, "seed": cfg.seed, "config_hash": h,
                 "condition": cfg.condition,
                 **{f"input_sha256.{k}": v for k, v in inputs.items()}}
-    if hasattr(get_object(controller_cfg._target_), "fit"):  # where a learner chose its checkpoint
+    if is_learner(controller_cfg):  # where a learner chose its checkpoint, and what its training was
         val = exp.days["val"]
         job.tags["val_days"] = f"{val[0]:%Y-%m-%d}..{val[-1]:%Y-%m-%d} ({len(val)})"
+        job.tags["training_key"] = tracking.training_key(full, inputs)
+        reuse_training(job, cfg.force)
     return job
+
+
+def is_learner(controller_cfg: DictConfig) -> bool:
+    return hasattr(get_object(controller_cfg._target_), "fit")
+
+
+def reuse_training(job: Job, force: bool) -> None:
+    """A learner whose training another FINISHED run already did (the same training key: it differs only
+    in what the test depends on, e.g. the plant or the test site) loads that run's best checkpoint
+    instead of training again (tag ``trained_by``); not when resuming, forced, or given a checkpoint."""
+    if job.resume is not None or force or job.controller_cfg.get("checkpoint"):
+        return
+    trained = tracking.trained_run(job.tags["training_key"])
+    if trained is None:
+        return
+    log.info("%s: the same training as run %s; loading its best checkpoint", job.run_name, trained)
+    job.controller_cfg = OmegaConf.merge(job.controller_cfg, {"checkpoint": trained})
+    job.full["controller"]["checkpoint"] = trained
+    job.tags["trained_by"] = trained
 
 
 def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str, ref: float | None) -> dict[str, Any]:
     """One tracked run, or the FINISHED run of the same config it is skipped for; its summary row.
 
     Jobs of the same config (a deterministic controller in a ``seed`` sweep: the seed is not part of
-    its key) run one at a time: the later ones find the first's run and skip.
+    its key) run one at a time: the later ones find the first's run and skip.  So do learners of the
+    same training (:func:`reuse_training`): the later ones load the first's checkpoint.
     """
     keyed = resolved(exp, controller_cfg)
-    with tracking.held(tracking.store_lock(exp.cfg.mlflow.tracking_uri, f"run-{keyed[2]}"),
-                       "an identical run another job is making"):
+    uri = exp.cfg.mlflow.tracking_uri
+    with contextlib.ExitStack() as locks:
+        locks.enter_context(tracking.held(tracking.store_lock(uri, f"run-{keyed[2]}"),
+                                          "an identical run another job is making"))
+        if is_learner(controller_cfg):  # the same training in another job: wait for it, then reuse it
+            locks.enter_context(tracking.held(tracking.store_lock(uri, f"train-{tracking.training_key(*keyed[:2])}"),
+                                              "the same training in another job"))
         job = decide(exp, controller_cfg, key, keyed)
         if job.done is None:
             return make_run(exp, job, ref)

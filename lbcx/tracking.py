@@ -122,6 +122,29 @@ def config_hash(full: dict[str, Any], inputs: dict[str, str] | None = None) -> s
     return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+#: Config keys only a run's test depends on: runs that differ in these alone train the same learner.
+TEST_ONLY = ("plant", "test_data", "condition", "baseline")
+
+
+def training_key(full: dict[str, Any], inputs: dict[str, str]) -> str:
+    """Hash of what a learner's training and its choice of checkpoint depend on (tag ``training_key``):
+    the run's :func:`config_hash` without what only its test depends on -- the plant, the test site and
+    days, the condition, and the forecast unless ``forecast_in_training``."""
+    parts = {k: v for k, v in full.items() if k not in TEST_ONLY}
+    parts["days"] = {k: v for k, v in dict(parts.get("days") or {}).items() if k != "test"}
+    if not full.get("forecast_in_training"):
+        parts.pop("forecast", None)
+    return config_hash(parts, {k: v for k, v in inputs.items() if k != "test_exogenous"})
+
+
+def trained_run(key: str) -> str | None:
+    """The newest FINISHED run of the active experiment with this :func:`training_key` that kept a best
+    checkpoint (it trained, rather than loaded another run's), if any."""
+    runs = mlflow.search_runs(filter_string=f"tags.training_key = '{key}' and attributes.status = 'FINISHED'",
+                              order_by=["attributes.start_time DESC"])
+    return next((str(r) for r in runs.get("run_id", []) if has_checkpoint(str(r), "checkpoints/best")), None)
+
+
 def previous_runs(h: str) -> pd.DataFrame:
     """Runs of the active experiment with this config hash, newest first."""
     return mlflow.search_runs(filter_string=f"tags.config_hash = '{h}'", order_by=["attributes.start_time DESC"])

@@ -171,3 +171,24 @@ def test_the_chosen_checkpoint_depends_on_the_validation_days_only(tmp_path, mon
     assert all(torch.equal(pol0[k], pol1[k]) for k in pol0)
     assert cost0 != cost1  # the test itself did see other days
     assert tag0 == tag1 == "2020-07-25..2020-07-25 (1)"
+
+
+def test_a_run_that_differs_only_in_its_test_reuses_the_training(tmp_path, monkeypatch):
+    """A perturbed plant changes only the test: the run loads the nominal run's best checkpoint (no second
+    training) and scores it as that checkpoint scores on the perturbed plant.  A noisy forecast, which
+    training also sees by default, trains anew."""
+    monkeypatch.chdir(tmp_path)
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    cfg = [*TRAIN, "trainer.epochs=2", f"mlflow.tracking_uri={uri}"]
+    first = run(compose_config(cfg)).iloc[0]
+    shifted = run(compose_config([*cfg, "plant=perturbed"])).iloc[0]
+    client = mlflow.MlflowClient(uri)
+    tags, params = (lambda r: (r.data.tags, r.data.params))(client.get_run(shifted["run_id"]))
+    assert tags["trained_by"] == first["run_id"] and params["controller.checkpoint"] == first["run_id"]
+    assert tags["training_key"] == client.get_run(first["run_id"]).data.tags["training_key"]
+    assert client.get_metric_history(shifted["run_id"], "val/cost_mean") == []  # it did not train
+    loaded = run(compose_config([*cfg, "plant=perturbed", f"controller.checkpoint={first['run_id']}"])).iloc[0]
+    assert loaded["run_id"] != shifted["run_id"] and loaded["cost_mean"] == shifted["cost_mean"] != first["cost_mean"]
+    noisy = run(compose_config([*cfg, "forecast=noisy"])).iloc[0]
+    assert "trained_by" not in client.get_run(noisy["run_id"]).data.tags
+    assert len(client.get_metric_history(noisy["run_id"], "val/cost_mean")) == 2
