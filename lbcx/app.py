@@ -22,7 +22,7 @@ import contextlib
 import logging
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +38,7 @@ from lbcx.data import GainsModel, Inputs, load_inputs, select_days
 from lbcx.data.series import STEPS_PER_DAY
 from lbcx.forecast import PERFECT, Forecast
 from lbcx.metrics import daily_kpis, solver_metrics
+from lbcx.plant import EXACT, Sensors
 from lbcx.plots import fig_hottest_day, headless, save
 from lbcx.programs import Program
 from lbcx.scenario import Scenario, make_scenario
@@ -165,6 +166,8 @@ class Experiment:
     plant: Building | None = None
     #: The test days' site (``test_data``); None: ``inputs``.
     test_inputs: Inputs | None = None
+    #: What controllers read of the zone temperatures on the test days (the plant's sensors).
+    sensors: Sensors = EXACT
 
     @property
     def test_site(self) -> Inputs:
@@ -183,11 +186,12 @@ class Experiment:
 
     def scenario(self, split: str) -> Scenario:
         """The days of ``split``; learners' days (train, val) on perfect forecasts unless
-        ``forecast_in_training``."""
+        ``forecast_in_training``, and always with exact sensors (they train on the model)."""
         forecast = self.forecast if split == "test" or self.cfg.forecast_in_training else PERFECT
         inputs = self.test_site if split == "test" else self.inputs
-        return make_scenario(inputs, self.program, self.days[split], self.cfg.days.start_step,
-                             self.cfg.days.n_steps, forecast=forecast)
+        sc = make_scenario(inputs, self.program, self.days[split], self.cfg.days.start_step,
+                           self.cfg.days.n_steps, forecast=forecast)
+        return replace(sc, sensors=self.sensors) if split == "test" else sc
 
     def controller(self, cfg: DictConfig | None = None) -> Any:
         """The controller on the model; an oracle (OPT, ``oracle = True``) on the plant it is the optimum of."""
@@ -241,10 +245,11 @@ def build(cfg: DictConfig) -> Experiment:
             for split in ("train", "val", "test")}
     _disjoint(days)
     try:
-        forecast, plant = instantiate(cfg.forecast), instantiate(cfg.plant).building(inputs.building)
+        forecast, plant = instantiate(cfg.forecast), instantiate(cfg.plant)
     except Exception as err:  # hydra wraps the models' own ValueError
         raise ConfigError(str(err.__cause__ or err)) from err
-    return Experiment(cfg, inputs, program, days, forecast, plant, test_inputs)
+    return Experiment(cfg, inputs, program, days, forecast, plant.building(inputs.building), test_inputs,
+                      plant.sensors)
 
 
 def _site(cfg: DictConfig, data: DictConfig) -> Inputs:

@@ -11,12 +11,18 @@ the plant's.  OPT, the clairvoyant baseline, plans on the plant itself, so
   supply air and the neighbouring zone (``B`` rows 0-2) are multiplied by
   ``1 + dynamics * N(0, 1)``, and its coupling to the heat gains (``B`` row 3) by
   ``1 + gains * N(0, 1)``, drawn once from ``seed``; the decays stay below 1
-  (a stable building).
+  (a stable building).  Optionally its sensors are noisy (``sensor_k``).
+
+A plant's :class:`Sensors` say what the controllers read of the zone
+temperatures on the test days: exact, or off by ``N(0, temp_k^2)`` K drawn from
+``(seed, day, step)``, so every controller of a comparison reads the same
+wrong value and the plant steps on the true one.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -27,10 +33,32 @@ MAX_DECAY = 0.999
 
 
 @dataclass(frozen=True)
+class Sensors:
+    """Zone temperature sensors: ``read`` adds ``N(0, temp_k^2)`` K, one draw per (seed, day, step)."""
+
+    #: Standard deviation of each reading, K (0: exact).
+    temp_k: float = 0.0
+    seed: int = 0
+
+    def read(self, T: np.ndarray, days: tuple[Any, ...], step: int) -> np.ndarray:
+        """What the sensors report of the true temperatures ``T`` ``[B, 5]`` of ``days`` at ``step`` of the day."""
+        if self.temp_k == 0.0:
+            return T
+        noise = np.stack([np.random.default_rng([self.seed, day.toordinal(), step]).standard_normal(N_ZONES)
+                          for day in days])
+        return T + self.temp_k * noise
+
+
+#: Sensors that read the true temperatures.
+EXACT = Sensors()
+
+
+@dataclass(frozen=True)
 class Nominal:
     """The plant is the model."""
 
     name: str = "nominal"
+    sensors: Sensors = EXACT
 
     def building(self, model: Building) -> Building:
         return model
@@ -45,11 +73,19 @@ class Perturbed:
     #: Relative standard deviation of the heat-gain coupling ``B`` row 3.
     gains: float = 0.1
     seed: int = 0
+    #: Standard deviation of the zone temperature readings the controllers get, K (0: exact sensors).
+    sensor_k: float = 0.0
     name: str = "perturbed"
 
     def __post_init__(self) -> None:
         if self.dynamics < 0 or self.gains < 0:
             raise ValueError(f"plant.dynamics={self.dynamics}, plant.gains={self.gains}: must be >= 0")
+        if self.sensor_k < 0:
+            raise ValueError(f"plant.sensor_k={self.sensor_k}: must be >= 0")
+
+    @property
+    def sensors(self) -> Sensors:
+        return Sensors(self.sensor_k, self.seed)
 
     def building(self, model: Building) -> Building:
         rng = np.random.default_rng(self.seed)

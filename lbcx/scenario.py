@@ -38,6 +38,7 @@ from lbcx.building.physics import Building, Stage, Weights, temps
 from lbcx.data import Inputs
 from lbcx.data.series import STEPS_PER_DAY, stack_days
 from lbcx.forecast import PERFECT, Forecast
+from lbcx.plant import EXACT, Sensors
 from lbcx.programs import Program
 
 
@@ -89,6 +90,8 @@ class Scenario:
     w_prev: np.ndarray | None = None
     #: Step of the day of this scenario's first step (``make_scenario``'s ``start_step``).
     first_step: int = 0
+    #: What controllers read of the zone temperatures (the plant steps on the true ones).
+    sensors: Sensors = EXACT
 
     @property
     def n_days(self) -> int:
@@ -123,11 +126,12 @@ class Scenario:
 
     def observe(self, building: Building, t: int, x: np.ndarray, u_prev: np.ndarray,
                 lookahead: int) -> Observation:
-        """The observation at step ``t``; the single place forecasts are made."""
+        """The observation at step ``t``; the single place forecasts are made and sensors read."""
         end = min(t + lookahead, self.n_steps)
         sl = slice(t, end)
+        T = self.sensors.read(temps(building, x), self.days, self.first_step + t)
         return Observation(
-            t=t, x=x, T=temps(building, x), u_prev=u_prev,
+            t=t, x=x if self.sensors.temp_k == 0.0 else building.state_from_temps(T), T=T, u_prev=u_prev,
             w=self.forecast.weather(self.w, self.w_prev, self.days, self.first_step, t, end),
             price=self.price_forecast[:, sl],
             limit=None if self.limit is None else self.limit[:, sl],

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from lbcx.app import ConfigError, build, compose_config
@@ -43,3 +44,40 @@ def test_the_simulator_runs_the_plant_and_only_opt_plans_on_it():
     assert np.all(best["cost"] <= on_plant["cost"] + 1e-6)
     with pytest.raises(ConfigError, match=r"plant.dynamics=-1.0"):
         build(compose_config([*BASE, "plant=perturbed", "plant.dynamics=-1.0"]))
+
+
+def test_sensors_are_seeded_per_day_and_step_with_the_configured_spread(building):
+    from lbcx.plant import EXACT, Sensors
+
+    days = tuple(pd.Timestamp("2020-08-01") + pd.Timedelta(days=d) for d in range(40))
+    T = np.full((40, 5), 24.0)
+    sensors = Sensors(temp_k=0.3, seed=1)
+    reads = np.stack([sensors.read(T, days, step) for step in range(100)])
+    assert np.array_equal(reads[7], sensors.read(T, days, 7))  # the same reading for every controller
+    assert not np.array_equal(reads[7], Sensors(temp_k=0.3, seed=2).read(T, days, 7))
+    assert (reads - 24.0).std() == pytest.approx(0.3, rel=0.05) and abs((reads - 24.0).mean()) < 0.01
+    assert EXACT.read(T, days, 0) is T
+    with pytest.raises(ConfigError, match=r"plant.sensor_k=-0.5"):
+        build(compose_config([*BASE, "plant=perturbed", "plant.sensor_k=-0.5"]))
+
+
+def test_noisy_sensors_change_what_controllers_read_not_what_the_plant_does():
+    from lbcx.app import evaluate
+    from lbcx.controllers.constant import Constant
+
+    exact = build(compose_config([*BASE, "controller=mpc"]))
+    noisy = build(compose_config([*BASE, "controller=mpc", "plant=perturbed", "plant.dynamics=0", "plant.gains=0",
+                                  "plant.sensor_k=0.5"]))
+    assert noisy.simulated == exact.building and noisy.scenario("train").sensors.temp_k == 0.0
+    test = noisy.scenario("test")
+    x0 = exact.building.state_from_temps(test.T0)
+    obs = test.observe(noisy.simulated, 5, x0, np.zeros((2, 6)), 3)
+    assert 0 < np.abs(obs.T - test.T0).max() < 3.0
+    assert np.allclose(obs.x, exact.building.state_from_temps(obs.T))  # state and temperatures read alike
+    # A controller that ignores what it reads costs the same: the plant steps on the true state.
+    _, blind_exact = evaluate(exact, Constant(exact.building), exact.scenario("test"))
+    _, blind_noisy = evaluate(noisy, Constant(noisy.building), test)
+    assert np.array_equal(blind_exact["cost"], blind_noisy["cost"])
+    _, mpc_exact = evaluate(exact, exact.controller(), exact.scenario("test"))
+    _, mpc_noisy = evaluate(noisy, noisy.controller(), test)
+    assert not np.allclose(mpc_exact["cost"], mpc_noisy["cost"])
