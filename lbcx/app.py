@@ -32,7 +32,7 @@ from hydra.utils import get_object, instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from lbcx import config as schema
-from lbcx import tracking
+from lbcx import memory, tracking
 from lbcx.building.physics import N_ACTIONS, Building
 from lbcx.data import GainsModel, Inputs, load_inputs, select_days
 from lbcx.data.series import STEPS_PER_DAY
@@ -465,7 +465,7 @@ def make_run(exp: Experiment, job: Job, ref: float | None) -> dict[str, Any]:
         log.info("%s: resuming the interrupted run %s from its last checkpoint", job.run_name, job.resume)
     with tracking.started(job.run_name, job.tags, job.full) as run_id:
         controller = exp.controller(job.controller_cfg)
-        train_s = fit(exp, controller)
+        trained = fit(exp, controller)
         try:
             rollout, daily = evaluate(exp, controller, exp.scenario("test"))
         finally:
@@ -475,26 +475,29 @@ def make_run(exp: Experiment, job: Job, ref: float | None) -> dict[str, Any]:
         ref = means["cost"] if job.name == "opt" else ref
         rel = (means["cost"] - ref) / ref if ref else float("nan")
         daily["rel_error_vs_opt"] = rel
-        log_results(job, controller, rollout, daily, means, rel, train_s)
+        log_results(job, controller, rollout, daily, means, rel, trained)
     return summary(run_id, exp.cfg, job.name, rel, means)
 
 
-def fit(exp: Experiment, controller: Any) -> float:
+def fit(exp: Experiment, controller: Any) -> dict[str, float]:
     """Train a learner on the training days, choosing its checkpoint on the validation days (never the
-    test days: they are touched once, by :func:`evaluate`); its seconds."""
+    test days: they are touched once, by :func:`evaluate`); its seconds (``train/time_s``) and, for a
+    learner, the peak resident memory of the training (``train/peak_rss_gb``, :mod:`lbcx.memory`)."""
+    if not hasattr(controller, "fit"):
+        return {"train/time_s": 0.0}
+    memory.reset_peak()
     tic = time.perf_counter()
-    if hasattr(controller, "fit"):
-        controller.fit(exp.scenario("train"), tracking.mlflow, val=exp.scenario("val"))
-    return time.perf_counter() - tic
+    controller.fit(exp.scenario("train"), tracking.mlflow, val=exp.scenario("val"))
+    return {"train/time_s": time.perf_counter() - tic, "train/peak_rss_gb": memory.peak_rss_gb()}
 
 
 def log_results(job: Job, controller: Any, rollout: Rollout, daily: pd.DataFrame, means: dict[str, float],
-                rel: float, train_s: float) -> None:
+                rel: float, trained: dict[str, float]) -> None:
     """Metrics, the daily table, every step's trajectory, the hottest test day's figure, solver stats."""
     headless()
     stats = getattr(controller, "stats", None)
     tracking.log_metrics({**{tracking.kpi_metric(k): v for k, v in means.items()},
-                          "test/rel_error_vs_opt": rel, "train/time_s": train_s,
+                          "test/rel_error_vs_opt": rel, **trained,
                           "test/wall_per_day_s": rollout.wall_s / len(daily), **solver_metrics(stats)})
     traj = rollout.trajectories()
     hottest = daily.loc[daily["mean_T_oa"].idxmax(), "date"]

@@ -187,6 +187,7 @@ def test_a_run_that_differs_only_in_its_test_reuses_the_training(tmp_path, monke
     assert tags["trained_by"] == first["run_id"] and params["controller.checkpoint"] == first["run_id"]
     assert tags["training_key"] == client.get_run(first["run_id"]).data.tags["training_key"]
     assert client.get_metric_history(shifted["run_id"], "val/cost_mean") == []  # it did not train
+    assert 0.05 < client.get_run(first["run_id"]).data.metrics["train/peak_rss_gb"] < 64
     loaded = run(compose_config([*cfg, "plant=perturbed", f"controller.checkpoint={first['run_id']}"])).iloc[0]
     assert loaded["run_id"] != shifted["run_id"] and loaded["cost_mean"] == shifted["cost_mean"] != first["cost_mean"]
     noisy = run(compose_config([*cfg, "forecast=noisy"])).iloc[0]
