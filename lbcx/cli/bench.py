@@ -25,11 +25,12 @@ MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   seconds), test relative error vs OPT on August (target: within 2%), seconds until the
   validation cost came within 2% of OPT's on the validation days, online time per day;
   ``--seeds N`` trains N seeds and adds their mean and 95% interval.
-* ``mpccl``: MPC-CL layer time per call (forward, backward) for K <= 12, the
-  projected epoch time, a training run (``--mpccl-epochs``, default 9) with its
-  learning curve, and its test error beside OPT's, MPC-C's and MPC's at the same K
-  and at K=48 (targets, K=12: training <= 1,200 s, within 1% of MPC K=48,
-  >= 15% below MPC K=12); ``--seeds N`` as for ``dpc``.
+* ``mpccl``: MPC-CL layer time per call (forward, backward) at each ``--mpccl-lookaheads`` K
+  (default 3, 6, 12), the projected epoch time, a training run (``--mpccl-epochs``, default 9) with its
+  learning curve, the training's peak resident memory, and its test error beside OPT's,
+  MPC-C's and MPC's at the same K and at K=48 (targets, K=12: training <= 1,200 s, within
+  1% of MPC K=48, >= 15% below MPC K=12; K=48: peak memory <= 8 GB); ``--seeds N`` as for
+  ``dpc``.
 * ``parallel``: a DPC run alone (TOU K=3, ``--parallel-epochs`` epochs) beside a two-job grid of
   the same runs (``run.py -m seed=...``, the default launcher), and that grid with each job forced to
   as many threads as the machine has cores: wall time of each command, training seconds per epoch
@@ -58,6 +59,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from lbcx import memory
 from lbcx.app import build, compose_config
 from lbcx.controllers.constant import Constant
 from lbcx.controllers.mpc import MPC
@@ -306,9 +308,11 @@ def _mpccl_run(K: int, epochs: int, batch_days: int, seed: int) -> dict[str, Any
     cost.mean().backward()
     bwd = (time.perf_counter() - tic) / 3
     ctrl.optimizer.zero_grad()
+    memory.reset_peak()
     tic = time.perf_counter()
     ctrl.fit(train, None, val=val)
     train_s = time.perf_counter() - tic
+    peak = memory.peak_rss_gb()
     curve = pd.DataFrame(ctrl.history)
     print(f"MPC-CL K={K}, seed {seed}: learning curve (episodes = training days seen):")
     print(curve[["epoch", "episodes", "wall_s", "train/cost_mean", "val/cost_mean"]].to_string(index=False))
@@ -318,6 +322,7 @@ def _mpccl_run(K: int, epochs: int, batch_days: int, seed: int) -> dict[str, Any
     return {"bench": "MPC-CL tou", "variant": f"K={K}, {epochs} epochs x {batch_days}-day batches, seed {seed}",
             "layer_fwd_s_per_call_all_days": round(fwd, 3), "layer_bwd_s_per_call_all_days": round(bwd, 3),
             "epoch_s_projected_288_steps": round((fwd + bwd) * 288, 0), "train_s": round(train_s, 1),
+            "peak_rss_gb": round(peak, 2), "target_peak_rss_gb": 8.0 if K == 48 else float("nan"),
             **{f"target_{k}": v if K == 12 else float("nan") for k, v in MPCCL_TARGETS.items()},
             "paper_train_s": TRAIN_S.get(("mpccl", K), {}).get("tou", float("nan")),
             **{f"rel_error_vs_opt_{k}": round(v / costs["opt"] - 1, 4) for k, v in costs.items() if k != "opt"},
@@ -433,6 +438,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
                         help="mpc section: runs per controller, program and K (the median and the range); "
                              "parallel section: interleaved rounds")
     parser.add_argument("--mpccl-epochs", type=int, default=9)
+    parser.add_argument("--mpccl-lookaheads", nargs="*", type=int, default=[3, 6, 12],
+                        help="mpccl section: the lookaheads to train (the paper's 3, 6, 12; 24 and 48 beyond it)")
     parser.add_argument("--dpc-epochs", type=int, default=70)
     parser.add_argument("--seeds", type=int, default=1,
                         help="dpc, mpccl and rlc sections: training runs per setting (then their mean and 95%% "
@@ -466,8 +473,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     if "parallel" in sections:
         rows += bench_parallel(args.parallel_epochs, args.repeats)
     if "mpccl" in sections:
-        rows += bench_mpccl([k for k in args.lookaheads if k <= 12] or [3], epochs=args.mpccl_epochs,
-                            seeds=seeds)
+        rows += bench_mpccl(args.mpccl_lookaheads, epochs=args.mpccl_epochs, seeds=seeds)
     if "rlc" in sections:
         rows += bench_rlc(args.rlc_minutes, overrides=tuple(args.rlc_override), seeds=seeds)
     rows.append({"bench": "machine", "variant": "reference workload, after",
