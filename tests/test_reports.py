@@ -295,7 +295,8 @@ def test_runs_under_a_robustness_condition_stay_out_of_the_paper_tables(tmp_path
 def _condition_run(tmp_path: Path, condition: str, controller: str, lookahead: int, key: str, costs, opt,
                    params: dict) -> str:
     """A FINISHED run under ``condition``: daily costs ``costs`` (hottest last), its error vs ``opt``."""
-    days = _daily(tmp_path / f"{condition}-{controller}", costs, temps=[26.0, 27.0, 28.0, 29.0, 33.0])
+    folder = tmp_path / f"{condition}-{controller}-{len(list(tmp_path.iterdir()))}"
+    days = _daily(folder, costs, temps=[26.0, 27.0, 28.0, 29.0, 33.0])
     run = _fake_run("tou", controller, lookahead, key, sum(costs) / len(costs), sum(costs) / sum(opt) - 1, days,
                     tags={"condition": condition})
     for name, value in params.items():
@@ -315,11 +316,17 @@ def test_robustness_section_regret_ranking_and_findings(tmp_path, monkeypatch):
                   "noise_mid": ("k", {"forecast.name": "noisy", "forecast.temp_k": "1.0"}, 1.2),
                   "mismatch_mid": ("m", {"plant.name": "perturbed", "plant.dynamics": "0.05"}, 1.02)}
     for cond, (key, params, mpc) in conditions.items():
-        _condition_run(tmp_path, cond, "opt", 12, key, opt, opt, params)
+        if cond != "noise_mid":  # a forecast changes no baseline: noise_mid's regret is against perfect's OPT
+            _condition_run(tmp_path, cond, "opt", 12, key, opt, opt, params)
         _condition_run(tmp_path, cond, "rbc", 12, key, [c * 1.1 for c in opt], opt, params)
         hot = 1.05 if cond == "perfect" else mpc  # on the hottest day only, perfect information costs MPC 5%
         _condition_run(tmp_path, cond, "mpc", 48, key, [c * mpc for c in opt[:4]] + [opt[4] * hot], opt, params)
+        if cond == "perfect":  # the paper's setting alone has no robustness section
+            assert robustness.section(load_condition_runs(store), tmp_path / "alone") == []
+    # A noisy run under the default tag is not the perfect condition's: left out, named.
+    stray = _condition_run(tmp_path, "perfect", "rbc", 12, "k", opt, opt, {"forecast.name": "noisy"})
     runs = load_condition_runs(store)
+    assert stray not in set(runs["run_id"]) and stray in runs.attrs["left_out"][0]
     families = runs.drop_duplicates("condition").set_index("condition")[["family", "severity"]]
     assert families.to_dict("index") == {"perfect": {"family": "perfect", "severity": 0.0},
                                          "noise_mid": {"family": "forecast", "severity": 1.0},

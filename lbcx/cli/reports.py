@@ -288,12 +288,12 @@ def report(store: str, out: Path) -> Path:
             "Figures 9-11: the hottest test day." if "hottest" in name else
             "Test days on which the row's controller costs less than the column's (each at its best "
             "lookahead)." if "wins_" in name else "") for name in names})
-    lines += _robustness(store, out)
     if runs.attrs.get("left_out"):
         lines += ["## Runs left out", ""] + [f"- {m}" for m in runs.attrs["left_out"]] + [""]
     missing = missing_runs(runs) if not runs.empty else []
     lines += ["## Missing runs of the paper grid", ""]
     lines += [f"- {m}" for m in missing] or ["None."]
+    lines += ["", *_robustness(store, out)]
     path = out / "index.md"
     path.write_text("\n".join(lines) + "\n")
     return path

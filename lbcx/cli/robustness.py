@@ -54,31 +54,40 @@ class Scored:
     seed_intervals: bool = True
 
 
-def score_conditions(runs: pd.DataFrame) -> dict[str, Scored]:
-    """Per condition of ``runs`` (:func:`lbcx.cli.runs.load_condition_runs`), its cells scored; the
-    perfect condition's cells also on the hottest fifth of OPT's test days (:data:`HOTTEST`, family
-    ``climate``, no interval over seeds: the seeds' errors are over all days)."""
-    out = {}
+def score_conditions(runs: pd.DataFrame) -> tuple[dict[str, Scored], list[str]]:
+    """Per condition of ``runs`` (:func:`lbcx.cli.runs.load_condition_runs`), its cells scored, and notes
+    naming what could not be.  A condition without its own OPT run borrows the OPT of another with the
+    same baseline key (a forecast changes no baseline: OPT reads the true weather).  When some condition
+    other than perfect has runs, the perfect condition's cells are also scored on the hottest fifth of
+    OPT's test days (:data:`HOTTEST`, family ``climate``, no interval over seeds: the seeds' errors are
+    over all days)."""
+    out, notes = {}, []
+    opts = runs[runs["controller"] == "opt"]
     for cond, g in runs.groupby("condition", sort=False):
+        for prog, p in g.groupby("program", sort=False):
+            if not (p["controller"] == "opt").any() and "tags.baseline_key" in runs:
+                same = opts[opts["tags.baseline_key"] == p["tags.baseline_key"].iloc[0]].head(1)
+                if same.empty:
+                    notes.append(f"{cond}/{prog}: no OPT run of its baseline key, so no regret")
+                g = pd.concat([g, same])
         rel = table_rel_error(g)
         out[cond] = Scored(str(g["family"].iloc[0]), float(g["severity"].iloc[0]), rel, daily_costs(rel))
-    if "perfect" in out:
-        perfect = out["perfect"]
-        hot = {}
+    if "perfect" in out and any(sc.family != "perfect" for sc in out.values()):
+        perfect, hot = out["perfect"], {}
         for prog in PROGRAMS:
             opt = find_cell(perfect.daily, prog, "opt")
             if opt is not None:
                 days = opt.index[hottest_fifth(opt)]
                 hot |= {k: d.loc[d.index.intersection(days)] for k, d in perfect.daily.items() if k[0] == prog}
         out[HOTTEST] = Scored("climate", 0.5, perfect.rel, hot, seed_intervals=False)
-    return out
+    return out, notes
 
 
 def table_regret(scored: dict[str, Scored]) -> pd.DataFrame:
     """One row per (condition, program, cell) but OPT: ``regret`` against that condition's OPT on the same
-    test days with its paired interval over the days (``low``, ``high``, ``days``), and the mean and
-    interval over ``seeds`` (``seed_low``, ``seed_high``); only the cells run under some condition other
-    than perfect."""
+    test days with its paired interval over the days (``low``, ``high``, ``days``), and the mean of the
+    seeds' errors with its interval (``seed_mean``, ``seed_low``, ``seed_high``); only the cells run under
+    some condition other than perfect (none without one)."""
     rows = []
     for cond, sc in scored.items():
         for _, r in sc.rel[sc.rel["controller"] != "opt"].iterrows():
@@ -86,16 +95,18 @@ def table_regret(scored: dict[str, Scored]) -> pd.DataFrame:
             opt = find_cell(sc.daily, r["program"], "opt")
             if mine is None or opt is None:
                 continue
-            seeds = (r["rel_low"], r["rel_high"]) if sc.seed_intervals else (np.nan, np.nan)
+            seeds = (r["rel_error_vs_opt"], r["rel_low"], r["rel_high"]) if sc.seed_intervals else (np.nan,) * 3
             rows.append({"condition": cond, "family": sc.family, "severity": sc.severity, "program": r["program"],
                          "controller": r["controller"], "lookahead": r["lookahead"],
                          "cell": cell_label(r["controller"], r["lookahead"]), "seeds": r["seeds"],
-                         **_regret(mine, opt), "seed_low": seeds[0], "seed_high": seeds[1]})
+                         **_regret(mine, opt), **dict(zip(("seed_mean", "seed_low", "seed_high"), seeds,
+                                                          strict=True))})
     out = pd.DataFrame(rows)
     if out.empty:
         return out
     out["lookahead"] = out["lookahead"].astype("Int64")
-    shifted = out.loc[out["family"] != "perfect", ["program", "cell"]].drop_duplicates()
+    real = (out["family"] != "perfect") & (out["condition"] != HOTTEST)
+    shifted = out.loc[real, ["program", "cell"]].drop_duplicates()
     out = out.merge(shifted, on=["program", "cell"])
     return out.sort_values(["family", "severity", "program", "cell"], key=_family_order).reset_index(drop=True)
 
@@ -136,9 +147,9 @@ def ranking_changes(regret: pd.DataFrame, scored: dict[str, Scored]) -> pd.DataF
     order with perfect information: ``ahead`` (the one with less regret with perfect information) and
     ``behind``, the ranks of ``ahead`` (1: least regret) under both, and the relative difference of
     their mean costs (ahead over behind, paired on the test days, with its interval) under both;
-    ``supported``: the condition's interval lies above 0 over at least :data:`MIN_DAYS` days, so the
-    swap is more than day-to-day noise.  Supported swaps first, each kind by the size of the change of
-    that difference."""
+    ``supported``: the interval lies below 0 with perfect information and above 0 under the condition,
+    over at least :data:`MIN_DAYS` days, so the swap is more than day-to-day noise.  Supported swaps
+    first, each kind by the size of the change of that difference."""
     rows = []
     perfect = regret[regret["condition"] == "perfect"]
     for (prog, cond), g in regret[regret["condition"] != "perfect"].groupby(["program", "condition"], sort=False):
@@ -154,7 +165,8 @@ def ranking_changes(regret: pd.DataFrame, scored: dict[str, Scored]) -> pd.DataF
                          "rank_perfect": int(rank_base[a]), "rank": int(rank_now[a]),
                          "ahead vs behind, perfect": fmt(*before[:3], 4),
                          "ahead vs behind, condition": fmt(*after[:3], 4),
-                         "supported": bool(after[1] > 0 and after[3] >= MIN_DAYS), "shift": after[0] - before[0]})
+                         "supported": bool(before[2] < 0 < after[1] and after[3] >= MIN_DAYS),
+                         "shift": after[0] - before[0]})
     out = pd.DataFrame(rows)
     if out.empty:
         return out
@@ -255,7 +267,7 @@ CONTEXT = {
 def section(runs: pd.DataFrame, out) -> list[str]:
     """Write the section's tables and figures into ``out``; their file names, in reading order (none
     without runs under a condition other than perfect)."""
-    scored = score_conditions(runs) if len(runs) else {}
+    scored, notes = score_conditions(runs) if len(runs) else ({}, [])
     regret = table_regret(scored)
     if regret.empty:
         return []
@@ -269,7 +281,8 @@ def section(runs: pd.DataFrame, out) -> list[str]:
             df.to_csv(out / f"{stem}.csv", index=False)
             (out / f"{stem}.md").write_text(df.to_markdown(index=False, floatfmt=".4g") + "\n")
             names.append(f"{stem}.md")
-    (out / "robustness_findings.md").write_text("".join(f"- {s}\n" for s in findings(regret, changes)))
+    lines = findings(regret, changes) + [f"Not scored: {n}." for n in notes]
+    (out / "robustness_findings.md").write_text("".join(f"- {line}\n" for line in lines))
     names.append("robustness_findings.md")
     headless()
     for family in AXES:

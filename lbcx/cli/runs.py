@@ -72,8 +72,10 @@ def load_condition_runs(store: str) -> pd.DataFrame:
     runs without one are ``perfect``), ``family`` (``forecast``, ``plant`` or ``climate``: what the
     condition changes; ``perfect`` for none) and ``severity`` (the order within a family: the
     forecast's temperature error in K, persistence after every noise level; the plant's dynamics
-    mismatch; 1 for another test site; 0 for perfect)."""
-    runs, left_out = finished_runs(store)
+    mismatch; 1 for another test site; 0 for perfect).  Runs whose settings are not their condition's
+    (a noisy forecast under the default tag ``perfect``, or a condition run with other scales than its
+    newest run) are left out and named."""
+    runs, _ = finished_runs(store)  # the runs that chose on test days are named by load_runs
     if runs.empty:
         return runs
     forecast, plant = _param(runs, "forecast.name", "perfect"), _param(runs, "plant.name", "nominal")
@@ -85,9 +87,15 @@ def load_condition_runs(store: str) -> pd.DataFrame:
     mismatch = pd.to_numeric(_param(runs, "plant.dynamics", "nan"), errors="coerce")
     runs["severity"] = np.select([forecast == "persistence", forecast != "perfect", plant != "nominal", site != ""],
                                  [np.inf, noise, mismatch, 1.0], 0.0)
+    why = "run(s) whose forecast, plant or test site is not their tag condition's (give them +condition=...)"
+    runs, mixed = _left_out(runs, (runs["condition"] == "perfect") & (runs["family"] != "perfect"), why)
+    newest = runs.groupby("condition")[["family", "severity"]].transform("first")  # newest first
+    other = (runs["family"] != newest["family"]) | (runs["severity"].fillna(-1) != newest["severity"].fillna(-1))
+    runs, more = _left_out(runs, other, why)
+    mixed += more
     runs, keys = _one_setting(runs, ["condition", "program"])
     out = runs.drop_duplicates(["condition", "program", "controller", "lookahead", "seed"]).reset_index(drop=True)
-    out.attrs["left_out"] = left_out + keys
+    out.attrs["left_out"] = mixed + keys
     return out
 
 
@@ -118,11 +126,9 @@ def _left_out(runs: pd.DataFrame, mask: pd.Series, why: str) -> tuple[pd.DataFra
     return runs.drop(index=out), [f"{len(out)} {why}: {', '.join(runs.loc[out, 'run_id'])}"]
 
 
-
 def _param(runs: pd.DataFrame, name: str, default: str) -> pd.Series:
     col = f"params.{name}"
     return runs[col].fillna(default) if col in runs else pd.Series(default, index=runs.index)
-
 
 
 def _without_test_selected(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
@@ -132,7 +138,6 @@ def _without_test_selected(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]
     tagged = runs["tags.val_days"].notna() if "tags.val_days" in runs else pd.Series(False, index=runs.index)
     return _left_out(runs, validated & ~tagged,
                      "learner run(s) that chose their checkpoint on the test days (before days.val)")
-
 
 
 def _paper_setting_only(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
@@ -145,11 +150,9 @@ def _paper_setting_only(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
                                   "the paper's; tag condition), in the robustness section instead")
 
 
-
 def metric(runs: pd.DataFrame, name: str) -> pd.Series:
     col = f"metrics.{name}"
     return runs[col] if col in runs else pd.Series(np.nan, index=runs.index)
-
 
 
 def table_rel_error(runs: pd.DataFrame) -> pd.DataFrame:
