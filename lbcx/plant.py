@@ -30,6 +30,8 @@ from lbcx.building.physics import N_ZONES, Building
 
 #: Largest decay a perturbed zone keeps (1 would be a zone that never forgets its state).
 MAX_DECAY = 0.999
+#: Appended to the sensors' seed key, so their draws are not a forecast's of the same (seed, day, step).
+SENSOR_STREAM = 1
 
 
 @dataclass(frozen=True)
@@ -44,8 +46,8 @@ class Sensors:
         """What the sensors report of the true temperatures ``T`` ``[B, 5]`` of ``days`` at ``step`` of the day."""
         if self.temp_k == 0.0:
             return T
-        noise = np.stack([np.random.default_rng([self.seed, day.toordinal(), step]).standard_normal(N_ZONES)
-                          for day in days])
+        noise = np.stack([np.random.default_rng([self.seed, day.toordinal(), step, SENSOR_STREAM])
+                          .standard_normal(N_ZONES) for day in days])
         return T + self.temp_k * noise
 
 
@@ -58,7 +60,10 @@ class Nominal:
     """The plant is the model."""
 
     name: str = "nominal"
-    sensors: Sensors = EXACT
+
+    @property
+    def sensors(self) -> Sensors:
+        return EXACT
 
     def building(self, model: Building) -> Building:
         return model

@@ -54,6 +54,7 @@ def test_sensors_are_seeded_per_day_and_step_with_the_configured_spread(building
     sensors = Sensors(temp_k=0.3, seed=1)
     reads = np.stack([sensors.read(T, days, step) for step in range(100)])
     assert np.array_equal(reads[7], sensors.read(T, days, 7))  # the same reading for every controller
+    assert not np.array_equal(reads[7], reads[8]) and not np.array_equal(reads[7][0], reads[7][1])
     assert not np.array_equal(reads[7], Sensors(temp_k=0.3, seed=2).read(T, days, 7))
     assert (reads - 24.0).std() == pytest.approx(0.3, rel=0.05) and abs((reads - 24.0).mean()) < 0.01
     assert EXACT.read(T, days, 0) is T
