@@ -482,13 +482,17 @@ def make_run(exp: Experiment, job: Job, ref: float | None) -> dict[str, Any]:
 def fit(exp: Experiment, controller: Any) -> dict[str, float]:
     """Train a learner on the training days, choosing its checkpoint on the validation days (never the
     test days: they are touched once, by :func:`evaluate`); its seconds (``train/time_s``) and, for a
-    learner, the peak resident memory of the training (``train/peak_rss_gb``, :mod:`lbcx.memory`)."""
+    learner that trained (rather than loaded a checkpoint), the peak resident memory of the training
+    process (``train/peak_rss_gb``, :mod:`lbcx.memory`; RLlib's env runners not counted)."""
     if not hasattr(controller, "fit"):
         return {"train/time_s": 0.0}
     memory.reset_peak()
     tic = time.perf_counter()
     controller.fit(exp.scenario("train"), tracking.mlflow, val=exp.scenario("val"))
-    return {"train/time_s": time.perf_counter() - tic, "train/peak_rss_gb": memory.peak_rss_gb()}
+    seconds = {"train/time_s": time.perf_counter() - tic}
+    if getattr(controller, "checkpoint", None):  # it loaded another run's training: no training to measure
+        return seconds
+    return {**seconds, "train/peak_rss_gb": memory.peak_rss_gb()}
 
 
 def log_results(job: Job, controller: Any, rollout: Rollout, daily: pd.DataFrame, means: dict[str, float],

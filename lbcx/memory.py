@@ -25,12 +25,12 @@ def reset_peak() -> None:
 
 
 def peak_rss_gb() -> float:
-    """The peak resident memory since :func:`reset_peak` (or since the process started), GB."""
+    """The peak resident memory since :func:`reset_peak` (or since the process started), GB (1e9 bytes)."""
     try:
         for line in _STATUS.read_text().splitlines():
             if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 2**20  # kB
+                return int(line.split()[1]) * 1024 / 1e9  # kB
     except OSError:
         pass
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return peak / 2**30 if sys.platform == "darwin" else peak / 2**20  # bytes on macOS, kB elsewhere
+    return peak / 1e9 if sys.platform == "darwin" else peak * 1024 / 1e9  # bytes on macOS, kB elsewhere

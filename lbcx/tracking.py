@@ -122,15 +122,16 @@ def config_hash(full: dict[str, Any], inputs: dict[str, str] | None = None) -> s
     return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
-#: Config keys only a run's test depends on: runs that differ in these alone train the same learner.
-TEST_ONLY = ("plant", "test_data", "condition", "baseline")
+#: Config keys only a run's test depends on, or nothing it computes (an experiment's grid and seeds):
+#: runs that differ in these alone train the same learner.
+NOT_TRAINING = ("plant", "test_data", "condition", "baseline", "grid", "seeds", "overrides_by_controller")
 
 
 def training_key(full: dict[str, Any], inputs: dict[str, str]) -> str:
     """Hash of what a learner's training and its choice of checkpoint depend on (tag ``training_key``):
     the run's :func:`config_hash` without what only its test depends on -- the plant, the test site and
-    days, the condition, and the forecast unless ``forecast_in_training``."""
-    parts = {k: v for k, v in full.items() if k not in TEST_ONLY}
+    days, the condition, and the forecast unless ``forecast_in_training`` -- or nothing it computes."""
+    parts = {k: v for k, v in full.items() if k not in NOT_TRAINING}
     parts["days"] = {k: v for k, v in dict(parts.get("days") or {}).items() if k != "test"}
     if not full.get("forecast_in_training"):
         parts.pop("forecast", None)

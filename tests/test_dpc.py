@@ -188,8 +188,10 @@ def test_a_run_that_differs_only_in_its_test_reuses_the_training(tmp_path, monke
     assert tags["training_key"] == client.get_run(first["run_id"]).data.tags["training_key"]
     assert client.get_metric_history(shifted["run_id"], "val/cost_mean") == []  # it did not train
     assert 0.05 < client.get_run(first["run_id"]).data.metrics["train/peak_rss_gb"] < 64
+    assert "train/peak_rss_gb" not in client.get_run(shifted["run_id"]).data.metrics  # it trained nothing
     loaded = run(compose_config([*cfg, "plant=perturbed", f"controller.checkpoint={first['run_id']}"])).iloc[0]
     assert loaded["run_id"] != shifted["run_id"] and loaded["cost_mean"] == shifted["cost_mean"] != first["cost_mean"]
-    noisy = run(compose_config([*cfg, "forecast=noisy"])).iloc[0]
-    assert "trained_by" not in client.get_run(noisy["run_id"]).data.tags
-    assert len(client.get_metric_history(noisy["run_id"], "val/cost_mean")) == 2
+    for other in ("forecast=noisy", "trainer.lr=2e-2"):  # what training sees: a training of its own
+        again = run(compose_config([*cfg, other])).iloc[0]
+        assert "trained_by" not in client.get_run(again["run_id"]).data.tags
+        assert len(client.get_metric_history(again["run_id"], "val/cost_mean")) == 2

@@ -14,10 +14,10 @@ from lbcx.memory import peak_rss_gb, reset_peak
 def test_the_peak_counts_from_its_reset():
     reset_peak()
     base = peak_rss_gb()
-    block = np.ones(40_000_000)  # 0.32 GB, touched
+    block = np.ones(40_000_000)  # 0.32 GB (1e9 bytes), touched
     grown = peak_rss_gb()
     del block
-    assert grown - base == pytest.approx(0.298, abs=0.05)  # 0.32e9 bytes in GiB
+    assert grown - base == pytest.approx(0.32, abs=0.05)
     assert peak_rss_gb() == pytest.approx(grown, abs=0.01)  # a peak, not the current size
     reset_peak()
     assert peak_rss_gb() < grown - 0.25  # the next job's peak starts afresh
