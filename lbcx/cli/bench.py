@@ -456,7 +456,10 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     if args.repeats < 1:
         parser.error(f"--repeats {args.repeats}: expected at least 1")
     if args.seeds < 1 or args.first_seed < 0:
-        parser.error(f"--seeds {args.seeds} --first-seed {args.first_seed}: expected at least 1 and 0")
+        parser.error(f"--seeds {args.seeds} --first-seed {args.first_seed}: expected --seeds >= 1 and "
+                     "--first-seed >= 0")
+    if "mpccl" in sections and not args.mpccl_lookaheads:
+        parser.error("--mpccl-lookaheads: give at least one lookahead")
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     if unknown := sorted(set(sections) - set(SECTIONS)):
         parser.error(f"unknown section(s) {unknown}; expected any of {list(SECTIONS)}")
