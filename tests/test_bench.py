@@ -43,3 +43,22 @@ def test_bench_learner_sections_get_the_seeds_from_first_seed_on(monkeypatch):
     assert got == {"dpc": [1, 2], "mpccl": [1, 2], "rlc": [1, 2]}
     with pytest.raises(SystemExit):
         bench.main(["rlc", "--first-seed", "-1"])
+
+
+def test_bench_keeps_the_last_checkpoint_of_a_training():
+    from lbcx import training
+
+    class Counter:
+        history: list = []
+
+        def state(self, epoch, episodes):
+            return {"epoch": epoch, "episodes": episodes}
+
+        def load(self, ckpt):
+            return ckpt["epoch"], ckpt["episodes"]
+
+    keeper = bench.LastCheckpoint()
+    vals = iter([3.0, 1.0, 2.0])  # epoch 1 validates best; the last is epoch 2
+    training.train(Counter(), lambda e, rng: [1.0], lambda: next(vals), {"epochs": 3, "val_every": 1,
+                   "checkpoint_every": 1}, keeper, progress=False)
+    assert keeper.last == {"epoch": 2, "episodes": 3}

@@ -27,7 +27,8 @@ MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   ``--seeds N`` trains N seeds and adds their mean and 95% interval.
 * ``mpccl``: MPC-CL layer time per call (forward, backward) at each ``--mpccl-lookaheads`` K
   (default 3, 6, 12), the projected epoch time, a training run (``--mpccl-epochs``, default 9) with its
-  learning curve, the training's peak resident memory, and its test error beside OPT's,
+  learning curve, the training's peak resident memory, its test error (of the checkpoint
+  chosen on the validation days, and of the last epoch's, which nothing chose) beside OPT's,
   MPC-C's and MPC's at the same K and at K=48 (targets, K=12: training <= 1,200 s, within
   1% of MPC K=48, >= 15% below MPC K=12; K=48: peak memory <= 8 GB); ``--seeds N`` as for
   ``dpc``.
@@ -309,8 +310,9 @@ def _mpccl_run(K: int, epochs: int, batch_days: int, seed: int) -> dict[str, Any
     bwd = (time.perf_counter() - tic) / 3
     ctrl.optimizer.zero_grad()
     memory.reset_peak()
+    keeper = LastCheckpoint()
     tic = time.perf_counter()
-    ctrl.fit(train, None, val=val)
+    ctrl.fit(train, keeper, val=val)
     train_s = time.perf_counter() - tic
     peak = memory.peak_rss_gb()
     curve = pd.DataFrame(ctrl.history)
@@ -319,6 +321,8 @@ def _mpccl_run(K: int, epochs: int, batch_days: int, seed: int) -> dict[str, Any
 
     b = exp.building
     costs = {"mpccl": float(simulate(ctrl, test, b, K, workers=2).daily_cost.mean()), **_baselines(b, test, K)}
+    ctrl.load(keeper.last)  # the last epoch's theta, which no validation chose: how much the choice matters
+    costs["mpccl_last_epoch"] = float(simulate(ctrl, test, b, K, workers=2).daily_cost.mean())
     return {"bench": "MPC-CL tou", "variant": f"K={K}, {epochs} epochs x {batch_days}-day batches, seed {seed}",
             "layer_fwd_s_per_call_all_days": round(fwd, 3), "layer_bwd_s_per_call_all_days": round(bwd, 3),
             "epoch_s_projected_288_steps": round((fwd + bwd) * 288, 0), "train_s": round(train_s, 1),
@@ -328,6 +332,22 @@ def _mpccl_run(K: int, epochs: int, batch_days: int, seed: int) -> dict[str, Any
             **{f"rel_error_vs_opt_{k}": round(v / costs["opt"] - 1, 4) for k, v in costs.items() if k != "opt"},
             "vs_mpc48": round(costs["mpccl"] / costs["mpc48"] - 1, 4),
             "below_mpc_same_K": round(1 - costs["mpccl"] / costs["mpc"], 4)}
+
+
+class LastCheckpoint:
+    """A tracker for a benchmark's training: keeps the last checkpoint (``last.pt``) in memory, logs nothing."""
+
+    def __init__(self) -> None:
+        self.last: dict[str, Any] | None = None
+
+    def log_metrics(self, *args: Any, **kwargs: Any) -> None:
+        pass
+
+    def log_artifact(self, path: str, artifact_path: str | None = None) -> None:
+        import torch
+
+        if Path(path).name == "last.pt":
+            self.last = torch.load(path, weights_only=True)
 
 
 #: Mean test costs of the baselines, per (K, test days), computed once per process.
