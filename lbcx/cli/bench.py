@@ -21,7 +21,8 @@ MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   ``data/compiled/`` does not hold them yet), and the relative error vs OPT on the same days (the
   paper's Figure 7).  ``--repeats N`` runs each cell N times: the median per-day time and its range.
 * ``dpc``: DPC trained on TOU with K=3 on the training days, its checkpoint chosen on
-  the validation days: training wall time, the learning curve (cost vs episodes and
+  the validation days: seconds per gradient step (8 days x 288 steps, one thread; target a
+  third of 0.8 s), training wall time, the learning curve (cost vs episodes and
   seconds), test relative error vs OPT on August (target: within 2%), seconds until the
   validation cost came within 2% of OPT's on the validation days, online time per day;
   ``--seeds N`` trains N seeds and adds their mean and 95% interval.
@@ -193,6 +194,7 @@ def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 70, overrides: tup
     for seed in seeds:
         dpc = experiment(seed).controller()
         assert isinstance(dpc, DPC)
+        step_s = dpc_step_s(dpc, train)
         tic = time.perf_counter()
         dpc.fit(train, None, val=val)
         train_s = time.perf_counter() - tic
@@ -204,6 +206,7 @@ def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 70, overrides: tup
         hit = curve[(curve.get("val/cost_mean", pd.Series(dtype=float)) - opt_val) / opt_val <= 0.02]
         rows.append({"bench": f"DPC {program}", "variant": f"K={K}, {epochs} epochs, seed {seed}",
                      "train_s": round(train_s, 1), "paper_train_s": 3890.5, "target_train_s": 120.0,
+                     "s_per_grad_step_8_days_1_thread": round(step_s, 3),
                      "s_per_day": round(r.controller_time_s / test.n_days, 4),
                      "paper_s_per_day": paper_test_s("dpc", None, program),
                      "rel_error_vs_opt": round(float(r.daily_cost.mean() / opt_cost - 1), 4), "target_rel_error": 0.02,
@@ -211,6 +214,32 @@ def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 70, overrides: tup
                      "s_to_within_2pct_val": round(float(hit["wall_s"].iloc[0]), 1) if len(hit) else float("nan")})
         print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
     return rows + over_seeds(rows, ("rel_error_vs_opt", "train_s"))
+
+
+def dpc_step_s(dpc: Any, train: Any, days: int = 8, repeats: int = 3) -> float:
+    """Median seconds of one DPC gradient step (rollout of ``days`` training days, backward, Adam) on one
+    thread, the policy restored afterwards: the per-step cost the training loop pays."""
+    import torch
+
+    from lbcx.controllers.dpc import rollout, to_batch
+
+    batch = to_batch(train, dpc.building, dpc.features, dpc.dtype, dpc.device).days(np.arange(days))
+    saved = ({k: v.clone() for k, v in dpc.policy.state_dict().items()}, dpc.optimizer.state_dict())
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    times = []
+    try:
+        for _ in range(repeats + 1):  # the first warms up
+            tic = time.perf_counter()
+            dpc.optimizer.zero_grad()
+            rollout(dpc.policy, batch, dpc.building, dpc.features)[0].mean().backward()
+            dpc.optimizer.step()
+            times.append(time.perf_counter() - tic)
+    finally:
+        torch.set_num_threads(threads)
+        dpc.policy.load_state_dict(saved[0])
+        dpc.optimizer.load_state_dict(saved[1])
+    return float(np.median(times[1:]))
 
 
 def over_seeds(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> list[dict[str, Any]]:
