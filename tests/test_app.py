@@ -380,6 +380,9 @@ def test_experiment_grids_compose_and_filter():
     assert in_grid(cfg_of("controller=opt", "lookahead=6"))  # no experiment: no filter
     cells = sum(len(v) for v in paper.grid.values())
     assert cells == 1 + 1 + 6 + 6 + 3 + 4 + 4  # per program, as in the paper's Table 2 / Figure 7
+    extended = cfg_of("+experiment=extended", "controller=mpccl", "lookahead=48")
+    assert in_grid(extended) and list(extended.grid.mpccl) == [3, 6, 12, 24, 48]
+    assert extended.grid.mpc == paper.grid.mpc and extended.seeds == paper.seeds  # the paper's cells kept
     smoke = with_controller_overrides(cfg_of("+experiment=smoke", "controller=rlc", "lookahead=3"))
     assert smoke.trainer.iterations == 1 and smoke.controller.hidden == [16] and smoke.days.n_steps == 24
     build(smoke)  # the merged config still validates (trainer keys included)
