@@ -55,14 +55,30 @@ NUMPY = Ops(
 def _torch_ops() -> Ops:
     import torch
 
+    made: dict[tuple[Any, ...], Any] = {}  # the building's constants as tensors, made once per dtype and device
+
     def const(a: Any, c: Sequence[float]) -> Any:
-        return torch.as_tensor(c, dtype=a.dtype, device=a.device)
+        if not isinstance(c, tuple):  # not one of the building's (immutable) constants
+            return torch.as_tensor(c, dtype=a.dtype, device=a.device)
+        key = (c, a.dtype, a.device)
+        if key not in made:
+            made[key] = torch.as_tensor(c, dtype=a.dtype, device=a.device)
+        return made[key]
+
+    def take(a: Any, idx: Sequence[int]) -> Any:
+        return a[..., const_index(a, tuple(idx))]  # the same indexing as with the list, its tensor made once
+
+    def const_index(a: Any, idx: tuple[int, ...]) -> Any:
+        key = (idx, "index", a.device)
+        if key not in made:
+            made[key] = torch.as_tensor(idx, dtype=torch.long, device=a.device)
+        return made[key]
 
     return Ops(
         name="torch",
         col=lambda a, i: a[..., i],
         cols=lambda a, i, j: a[..., i:j],
-        take=lambda a, idx: a[..., list(idx)],
+        take=take,
         sum=lambda a: a.sum(dim=-1),
         scale=lambda a, c: a * const(a, c),
         shift=lambda a, c: a + const(a, c),

@@ -133,9 +133,10 @@ def _update(b: Building, x: Any, w: Any, T: Any, cooling: Any, ops: Ops) -> Any:
             + ops.scale(ops.cols(w, 1, 1 + N_ZONES), b.B[3]))
 
 
-def step(b: Building, x: Any, u: Any, w: Any, ops: Ops = NUMPY) -> Any:
-    """Exact bilinear ROM: the next state from state, action and exogenous input."""
-    T = temps(b, x, ops)
+def step(b: Building, x: Any, u: Any, w: Any, ops: Ops = NUMPY, T: Any = None) -> Any:
+    """Exact bilinear ROM: the next state from state, action and exogenous input (``T``: the zone
+    temperatures of ``x`` when the caller has them)."""
+    T = temps(b, x, ops) if T is None else T
     cooling = ops.cols(u, 0, N_ZONES) * (ops.cols(u, N_ZONES, N_ACTIONS) - T)
     return _update(b, x, w, T, cooling, ops)
 
@@ -227,17 +228,18 @@ class Stage:
 
 
 def cost_terms(b: Building, x: Any, u: Any, w: Any, stage: Stage, ops: Ops = NUMPY,
-               p_total: Any = None) -> dict[str, Any]:
+               p_total: Any = None, T: Any = None) -> dict[str, Any]:
     """Stage cost of step t and its parts (paper eq. 3-4 and the PC penalty).
 
     ``x`` is the state at the start of the step (the comfort term charges
     ``T(t)``, as in eq. 3 and the loss of eq. 11); ``u`` the applied action.
-    ``p_total`` lets the convex twin pass its own power; by default the exact power is used.
+    ``p_total`` lets the convex twin pass its own power; by default the exact power is used.  ``T``: the
+    zone temperatures of ``x`` when the caller has them.
     """
     if p_total is None:
         p_total = power(b, u, w, ops)[2]
     energy = stage.price * p_total * b.dt_h
-    T = temps(b, x, ops)
+    T = temps(b, x, ops) if T is None else T
     lo, hi = stage.lo, stage.hi
     if not isinstance(lo, (int, float)):
         lo, hi = ops.expand(lo), ops.expand(hi)  # one band value per batch entry: broadcast over zones
@@ -257,17 +259,20 @@ def stage_cost(b: Building, x: Any, u: Any, w: Any, stage: Stage, ops: Ops = NUM
     return cost_terms(b, x, u, w, stage, ops)["cost"]
 
 
-def plant_step(b: Building, x: Any, u: Any, w: Any, stage: Stage, ops: Ops = NUMPY) -> tuple[Any, dict[str, Any]]:
+def plant_step(b: Building, x: Any, u: Any, w: Any, stage: Stage, ops: Ops = NUMPY,
+               T: Any = None) -> tuple[Any, dict[str, Any]]:
     """Apply ``u`` to the exact plant for one step: the next state, and the step's power and cost terms.
 
     The one closed-loop step of the simulator, the Gymnasium environment and the
     learners' differentiable rollouts (numpy or torch, batched over days on the
     first axis).  The terms are :func:`cost_terms`' plus ``p_chiller``,
-    ``p_fan`` and ``p_total`` (kW).
+    ``p_fan`` and ``p_total`` (kW).  The zone temperatures are computed once (or
+    taken from ``T``) for the dynamics and the comfort cost alike.
     """
+    T = temps(b, x, ops) if T is None else T
     p_ch, p_fan, p_tot = power(b, u, w, ops)
-    terms = cost_terms(b, x, u, w, stage, ops, p_total=p_tot)
-    return step(b, x, u, w, ops), {"p_chiller": p_ch, "p_fan": p_fan, "p_total": p_tot, **terms}
+    terms = cost_terms(b, x, u, w, stage, ops, p_total=p_tot, T=T)
+    return step(b, x, u, w, ops, T=T), {"p_chiller": p_ch, "p_fan": p_fan, "p_total": p_tot, **terms}
 
 
 # --- the convex twin (paper section 3.3) ------------------------------------

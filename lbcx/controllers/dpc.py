@@ -103,7 +103,7 @@ def rollout(policy: nn.Module, batch: Batch, building: Building, features: Featu
             u = policy(torch.cat([*features.state(x, T), batch.exo[t]], dim=1)).to(x.dtype)
         else:
             u = actions[:, t]
-        x, terms = phy.plant_step(building, x, u, batch.w[:, t], batch.stages.at(t), ops)
+        x, terms = phy.plant_step(building, x, u, batch.w[:, t], batch.stages.at(t), ops, T=T)
         total = total + terms["cost"]
         us.append(u)
     return total, torch.stack(us, dim=1)

@@ -205,7 +205,7 @@ class MPCCL(MPCC):
                     "q": torch.nn.functional.softplus(self.q_raw[h.j[t]])}
             (U,) = layer(*[vals[n] for n in names], solver_args=args)
             u = torch.maximum(torch.minimum(U[:, 0], ub), lb)
-            x_next, terms = phy.plant_step(b, x, u, h.w[:, t], h.stages.at(t), ops)
+            x_next, terms = phy.plant_step(b, x, u, h.w[:, t], h.stages.at(t), ops, T=T)
             chunk = chunk + terms["cost"]
             x, u_prev = x_next, u
             if chunk_done is not None and tbptt and (t + 1 + offset) % int(tbptt) == 0:
