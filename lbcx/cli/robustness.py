@@ -196,7 +196,8 @@ def findings(regret: pd.DataFrame, changes: pd.DataFrame) -> list[str]:
             if len(rise) < 2:
                 continue
             conds = ", ".join(g["condition"].drop_duplicates())
-            lines.append(f"{prog.upper()}, {name} ({conds}): {rise.index[0]} degrades least (regret "
+            label = name if name == conds else f"{name} ({conds})"
+            lines.append(f"{prog.upper()}, {label}: {rise.index[0]} degrades least (regret "
                          f"{_points(rise.iloc[0])} on average), {rise.index[-1]} most ({_points(rise.iloc[-1])}).")
     supported = changes[changes["supported"]] if len(changes) else changes
     for _, c in supported.head(TOP_CHANGES).iterrows():
