@@ -49,7 +49,8 @@ def test_bench_keeps_the_last_checkpoint_of_a_training():
     from lbcx import training
 
     class Counter:
-        history: list = []
+        def __init__(self):
+            self.history = []
 
         def state(self, epoch, episodes):
             return {"epoch": epoch, "episodes": episodes}
