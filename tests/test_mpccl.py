@@ -38,23 +38,57 @@ def test_zero_theta_is_mpcc(short_tou, building):
     assert np.allclose(layer_cost, ra.daily_cost, rtol=1e-4)
 
 
-def test_layer_gradient_matches_finite_differences(hour_before_peak, building):
+# Points away from active-set changes (the loss is piecewise smooth): seed 0's largest coordinate
+# sits on a kink with a plan held for three steps (central differences at 0.01 / 0.03 / 0.1 disagree).
+@pytest.mark.parametrize(("replan_every", "seed"), [(1, 0), (3, 1)])
+def test_layer_gradient_matches_finite_differences(hour_before_peak, building, replan_every, seed):
     """d(realised cost)/d(theta) through every solve and the plant, on 2 days x 1 hour."""
     m = MPCCL(building, lookahead=6, progress=False)
     h = horizons(hour_before_peak, building, 6, 24)
-    with torch.no_grad():  # a point away from active-set changes (the loss is piecewise smooth)
-        m.theta[:] = torch.as_tensor(np.random.default_rng(0).normal(scale=0.5, size=(24, 5)))
-    m.rollout(h).mean().backward()
+    with torch.no_grad():
+        m.theta[:] = torch.as_tensor(np.random.default_rng(seed).normal(scale=0.5, size=(24, 5)))
+    m.rollout(h, replan_every=replan_every).mean().backward()
     grad = m.theta.grad.clone()
     j, z = np.unravel_index(int(grad.abs().argmax()), grad.shape)
     assert j in set(h.j) and abs(grad[j, z]) > 1e-3
     eps = 0.03
     with torch.no_grad():
         m.theta[j, z] += eps
-        up = m.rollout(h).mean().item()
+        up = m.rollout(h, replan_every=replan_every).mean().item()
         m.theta[j, z] -= 2 * eps
-        down = m.rollout(h).mean().item()
+        down = m.rollout(h, replan_every=replan_every).mean().item()
     assert (up - down) / (2 * eps) == pytest.approx(grad[j, z].item(), rel=0.05)
+
+
+def test_replanning_every_third_step_applies_the_plan_in_between(hour_before_peak, building):
+    m = MPCCL(building, lookahead=6, progress=False)
+    h = horizons(hour_before_peak, building, 6, 24)
+    layer, names = m.layer(6, False, h.stages.weights)
+    plans = []
+
+    def recorded(*args, **kwargs):
+        plans.append(layer(*args, **kwargs)[0].detach())
+        return (plans[-1],)
+
+    m._layers[(6, False, h.stages.weights)] = (recorded, names)
+    with torch.no_grad():
+        m.rollout(h, replan_every=3)
+    assert len(plans) == 4  # 12 steps: solved at steps 0, 3, 6 and 9
+    # The plant ran the first three actions of each plan, which the plant step's clamp leaves alone here.
+    with torch.no_grad():
+        lb, ub = (torch.as_tensor(v) for v in (building.lb, building.ub))
+        applied = torch.cat([torch.maximum(torch.minimum(p[:, :3], ub), lb) for p in plans], dim=1)
+        x = h.x0
+        from lbcx.building import physics as phy
+        from lbcx.building.backends import get_ops
+        cost = torch.zeros(x.shape[0], dtype=torch.float64)
+        for t in range(12):
+            x, terms = phy.plant_step(building, x, applied[:, t], h.w[:, t], h.stages.at(t), get_ops("torch"))
+            cost = cost + terms["cost"]
+    m._layers.clear()
+    assert torch.allclose(m.rollout(h, replan_every=3).detach(), cost, rtol=1e-6)
+    with pytest.raises(ValueError, match=r"trainer\.replan_every=7: must be in 1\.\.6"):
+        MPCCL(building, lookahead=6, progress=False, trainer={"replan_every": 7}).fit(hour_before_peak)
 
 
 # 10:00-14:00: the planner with K=6 (30 min) does not see the 12:00 peak coming; a terminal cost can tell it.

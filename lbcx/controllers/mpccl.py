@@ -178,12 +178,14 @@ class MPCCL(MPCC):
             return {"mode": mode}
         return {"mode": mode, "derivative_kwargs": {"tau": float(self.cfg["lpgd_tau"]), "rho": 0.0}}
 
-    def rollout(self, h: Horizons, chunk_done: Any = None, offset: int = 0) -> torch.Tensor:
+    def rollout(self, h: Horizons, chunk_done: Any = None, offset: int = 0, replan_every: int = 1) -> torch.Tensor:
         """Daily realised costs ``[B]`` of the closed loop through the layer and the exact torch plant.
 
         ``chunk_done(partial_cost)`` is called every ``tbptt`` steps, the first after
         ``tbptt - offset`` (then the state is detached).  A random ``offset`` per batch moves
         the cuts around the clock, so no time of day always loses the gradient of what follows it.
+        ``replan_every`` > 1 solves the layer every that many steps and applies the plan's next
+        actions in between (a new plan at every cut too, whose graph the update frees).
         """
         b, ops = self.building, get_ops("torch")
         K = h.hw.shape[2]
@@ -195,23 +197,26 @@ class MPCCL(MPCC):
         chunk = torch.zeros_like(total)
         tbptt = self.cfg["tbptt"]
         args = self.derivative_args() if torch.is_grad_enabled() else {}
+        held = 0  # steps since the plan U was solved
         for t in range(h.w.shape[1]):
             T = phy.temps(b, x, ops)
-            F, G, c, g, hh = phy.linear_coefficients(b, u_prev, T, h.hw[t], ops)
-            vals = {"x0": x, "F": sparse_values(F, b, "F"), "G": sparse_values(G, b, "G"), "c": c, "g": g,
-                    "h": hh, "price": h.hprice[t], "lo": h.hlo[t],
-                    "hi": h.hhi[t], "lbu": h.lbu[t], "ubu": h.ubu[t], "theta": self.theta[h.j[t]],
-                    "limit": None if h.hlimit is None else h.hlimit[t],
-                    "q": torch.nn.functional.softplus(self.q_raw[h.j[t]])}
-            (U,) = layer(*[vals[n] for n in names], solver_args=args)
-            u = torch.maximum(torch.minimum(U[:, 0], ub), lb)
+            if held == 0:
+                F, G, c, g, hh = phy.linear_coefficients(b, u_prev, T, h.hw[t], ops)
+                vals = {"x0": x, "F": sparse_values(F, b, "F"), "G": sparse_values(G, b, "G"), "c": c, "g": g,
+                        "h": hh, "price": h.hprice[t], "lo": h.hlo[t],
+                        "hi": h.hhi[t], "lbu": h.lbu[t], "ubu": h.ubu[t], "theta": self.theta[h.j[t]],
+                        "limit": None if h.hlimit is None else h.hlimit[t],
+                        "q": torch.nn.functional.softplus(self.q_raw[h.j[t]])}
+                (U,) = layer(*[vals[n] for n in names], solver_args=args)
+            u = torch.maximum(torch.minimum(U[:, held], ub), lb)
+            held = (held + 1) % replan_every
             x_next, terms = phy.plant_step(b, x, u, h.w[:, t], h.stages.at(t), ops, T=T)
             chunk = chunk + terms["cost"]
             x, u_prev = x_next, u
             if chunk_done is not None and tbptt and (t + 1 + offset) % int(tbptt) == 0:
                 chunk_done(chunk)
                 total, chunk = total + chunk.detach(), torch.zeros_like(total)
-                x, u_prev = x.detach(), u_prev.detach()
+                x, u_prev, held = x.detach(), u_prev.detach(), 0
         if chunk_done is not None and (not tbptt or (h.w.shape[1] + offset) % int(tbptt)):
             chunk_done(chunk)
         return total + (chunk.detach() if chunk_done is not None else chunk)
@@ -223,6 +228,8 @@ class MPCCL(MPCC):
             log.info("MPC-CL: loaded the best checkpoint of run %s; no training", self.checkpoint)
             return
         K = self.horizon or self.lookahead
+        if not 1 <= int(self.cfg["replan_every"]) <= K:
+            raise ValueError(f"trainer.replan_every={self.cfg['replan_every']}: must be in 1..{K} (the horizon)")
         data = horizons(train, self.building, K, self.windows)
         val_data = None if val is None else horizons(val, self.building, K, self.windows)
         B, bs = train.n_days, min(int(self.cfg["batch_days"]), train.n_days)
@@ -236,7 +243,8 @@ class MPCCL(MPCC):
             order, costs = rng.permutation(B), []
             for i in range(0, B, bs):
                 offset = int(rng.integers(int(self.cfg["tbptt"]))) if self.cfg["tbptt"] else 0
-                costs.extend(self.rollout(data.days(order[i:i + bs]), update, offset).tolist())
+                costs.extend(self.rollout(data.days(order[i:i + bs]), update, offset,
+                                          int(self.cfg["replan_every"])).tolist())
             return costs
 
         def val_fn() -> float:
