@@ -81,6 +81,12 @@ def _experiment(program: str, days: int):
     return build(compose_config([f"program={program}", f"days.test.limit={days}", "progress=false"]))
 
 
+def _learner(controller: str, program: str, K: int, seed: int, *overrides: str):
+    """A learner's experiment on the full training, validation and test days (``overrides`` last)."""
+    return build(compose_config([f"program={program}", f"lookahead={K}", "progress=false",
+                                 f"controller={controller}", f"seed={seed}", *overrides]))
+
+
 def bench_opt(programs: list[str], days: int) -> list[dict[str, Any]]:
     rows = []
     for prog in programs:
@@ -183,8 +189,7 @@ def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 70, overrides: tup
     from lbcx.controllers.dpc import DPC
 
     def experiment(seed: int) -> Any:
-        return build(compose_config([f"program={program}", f"lookahead={K}", "progress=false", "controller=dpc",
-                                     f"trainer.epochs={epochs}", f"seed={seed}", *overrides]))
+        return _learner("dpc", program, K, seed, f"trainer.epochs={epochs}", *overrides)
 
     exp = experiment(0)
     train, val, test = (exp.scenario(s) for s in ("train", "val", "test"))
@@ -298,7 +303,7 @@ MPCCL_TARGETS = {"train_s": 1200.0, "vs_mpc48": 0.01, "below_mpc12": 0.15}
 
 
 def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8,
-                seeds: Sequence[int] = (0,)) -> list[dict[str, Any]]:
+                seeds: Sequence[int] = (0,), overrides: tuple[str, ...] = ()) -> list[dict[str, Any]]:
     """MPC-CL on TOU: where a training step's time goes, then a training run per K.
 
     Per layer call (all training days in one batch): forward solve and backward (diffcp's
@@ -307,25 +312,25 @@ def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8,
     ``batch_days`` with the trainer's defaults, the learning curve (episodes,
     seconds, validation cost on the validation days), and the test cost against
     OPT, MPC-C and MPC at the same K and at K=48; a training run per seed of ``seeds`` and K,
-    then their mean and 95% interval.
+    then their mean and 95% interval.  ``overrides``: config overrides after the bench's own (e.g.
+    ``trainer.replan_every=3``), to time a trainer variant exactly as the default is timed.
     """
 
     rows: list[dict[str, Any]] = []
     for K in lookaheads:
         k_rows = []
         for seed in seeds:
-            k_rows.append(_mpccl_run(K, epochs, batch_days, seed))
+            k_rows.append(_mpccl_run(K, epochs, batch_days, seed, overrides))
             print(pd.DataFrame(k_rows[-1:]).to_string(index=False), flush=True)
         rows += k_rows + over_seeds(k_rows, ("vs_mpc48", "below_mpc_same_K", "train_s"))
     return rows
 
 
-def _mpccl_run(K: int, epochs: int, batch_days: int, seed: int) -> dict[str, Any]:
+def _mpccl_run(K: int, epochs: int, batch_days: int, seed: int, overrides: tuple[str, ...] = ()) -> dict[str, Any]:
     """One MPC-CL training run at ``K`` and its test against OPT, MPC and MPC-C (the baselines once per K)."""
     from lbcx.controllers.mpccl import horizons
 
-    exp = build(compose_config(["program=tou", f"lookahead={K}", "progress=false", "controller=mpccl",
-                                f"trainer.epochs={epochs}", f"trainer.batch_days={batch_days}", f"seed={seed}"]))
+    exp = _learner("mpccl", "tou", K, seed, f"trainer.epochs={epochs}", f"trainer.batch_days={batch_days}", *overrides)
     train, val, test = (exp.scenario(s) for s in ("train", "val", "test"))
     ctrl = exp.controller()
     h = horizons(train, exp.building, K, ctrl.windows)
@@ -352,7 +357,8 @@ def _mpccl_run(K: int, epochs: int, batch_days: int, seed: int) -> dict[str, Any
     costs = {"mpccl": float(simulate(ctrl, test, b, K, workers=2).daily_cost.mean()), **_baselines(b, test, K)}
     ctrl.load(keeper.last)  # the last epoch's theta, which no validation chose: how much the choice matters
     costs["mpccl_last_epoch"] = float(simulate(ctrl, test, b, K, workers=2).daily_cost.mean())
-    return {"bench": "MPC-CL tou", "variant": f"K={K}, {epochs} epochs x {batch_days}-day batches, seed {seed}",
+    variant = f"K={K}, {epochs} epochs x {batch_days}-day batches{''.join(f', {o}' for o in overrides)}, seed {seed}"
+    return {"bench": "MPC-CL tou", "variant": variant,
             "layer_fwd_s_per_call_all_days": round(fwd, 3), "layer_bwd_s_per_call_all_days": round(bwd, 3),
             "epoch_s_projected_288_steps": round((fwd + bwd) * 288, 0), "train_s": round(train_s, 1),
             "peak_rss_gb": round(peak, 2), "target_peak_rss_gb": 8.0 if K == 48 else float("nan"),
@@ -410,8 +416,7 @@ def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3, overrides:
     from lbcx.envs import SmallOfficeEnv
 
     def experiment(seed: int) -> Any:
-        return build(compose_config([f"program={program}", f"lookahead={K}", "progress=false", "controller=rlc",
-                                     "trainer.iterations=null", f"seed={seed}", *RLC_BENCH, *overrides]))
+        return _learner("rlc", program, K, seed, "trainer.iterations=null", *RLC_BENCH, *overrides)
 
     exp = experiment(seeds[0])
     train, val, test = (exp.scenario(s) for s in ("train", "val", "test"))
@@ -489,6 +494,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--mpccl-epochs", type=int, default=9)
     parser.add_argument("--mpccl-lookaheads", nargs="*", type=int, default=[3, 6, 12],
                         help="mpccl section: the lookaheads to train (the paper's 3, 6, 12; 24 and 48 beyond it)")
+    parser.add_argument("--mpccl-override", nargs="*", default=[],
+                        help="config overrides for the MPC-CL runs, e.g. trainer.replan_every=3")
     parser.add_argument("--dpc-epochs", type=int, default=70)
     parser.add_argument("--seeds", type=int, default=1,
                         help="dpc, mpccl and rlc sections: training runs per setting (then their mean and 95%% "
@@ -525,7 +532,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     if "parallel" in sections:
         rows += bench_parallel(args.parallel_epochs, args.repeats)
     if "mpccl" in sections:
-        rows += bench_mpccl(args.mpccl_lookaheads, epochs=args.mpccl_epochs, seeds=seeds)
+        rows += bench_mpccl(args.mpccl_lookaheads, epochs=args.mpccl_epochs, seeds=seeds,
+                            overrides=tuple(args.mpccl_override))
     if "rlc" in sections:
         rows += bench_rlc(args.rlc_minutes, overrides=tuple(args.rlc_override), seeds=seeds)
     rows.append({"bench": "machine", "variant": "reference workload, after",
