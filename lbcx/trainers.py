@@ -59,8 +59,9 @@ class MPCCLTrainer:
     #: written), the cuts at a random offset per batch.  96 (8 h) spans the pre-cooling before the
     #: 12:00-18:00 peak and what it saves in the peak; shorter chunks cut that link and do not learn.
     tbptt: int | None = 96
-    #: Training solves the layer every N steps and applies that plan's next N actions (1: every
-    #: step, as the controller runs at test time and on the validation days).
+    #: Training solves the layer every N steps (at most every K, a plan's length) and applies that
+    #: plan's next actions in between (1: every step, as the controller runs at test time and on the
+    #: validation days).
     replan_every: int = 1
     #: diffcp's derivative mode: ``lpgd`` (two solves with the objective tilted by +-lpgd_tau x the
     #: incoming gradient), ``dense`` (exact, a dense factorisation of the KKT system) or ``lsqr``.

@@ -67,8 +67,9 @@ def test_replanning_every_third_step_applies_the_plan_in_between(hour_before_pea
     plans = []
 
     def recorded(*args, **kwargs):
-        plans.append(layer(*args, **kwargs)[0].detach())
-        return (plans[-1],)
+        out = layer(*args, **kwargs)
+        plans.append(out[0].detach())
+        return out
 
     m._layers[(6, False, h.stages.weights)] = (recorded, names)
     with torch.no_grad():
@@ -87,8 +88,14 @@ def test_replanning_every_third_step_applies_the_plan_in_between(hour_before_pea
             cost = cost + terms["cost"]
     m._layers.clear()
     assert torch.allclose(m.rollout(h, replan_every=3).detach(), cost, rtol=1e-6)
-    with pytest.raises(ValueError, match=r"trainer\.replan_every=7: must be in 1\.\.6"):
-        MPCCL(building, lookahead=6, progress=False, trainer={"replan_every": 7}).fit(hour_before_peak)
+    # Training holds a plan for at most its K steps: every 6 steps here, twice in the 12 of an epoch.
+    m = MPCCL(building, lookahead=6, progress=False, trainer={"replan_every": 7, "epochs": 1, "tbptt": None})
+    m._layers[(6, False, h.stages.weights)] = (recorded, names)
+    plans.clear()
+    m.fit(hour_before_peak)
+    assert len(plans) == 2
+    with pytest.raises(ValueError, match=r"trainer\.replan_every=0: must be >= 1"):
+        MPCCL(building, lookahead=6, progress=False, trainer={"replan_every": 0}).fit(hour_before_peak)
 
 
 # 10:00-14:00: the planner with K=6 (30 min) does not see the 12:00 peak coming; a terminal cost can tell it.

@@ -228,8 +228,9 @@ class MPCCL(MPCC):
             log.info("MPC-CL: loaded the best checkpoint of run %s; no training", self.checkpoint)
             return
         K = self.horizon or self.lookahead
-        if not 1 <= int(self.cfg["replan_every"]) <= K:
-            raise ValueError(f"trainer.replan_every={self.cfg['replan_every']}: must be in 1..{K} (the horizon)")
+        if int(self.cfg["replan_every"]) < 1:
+            raise ValueError(f"trainer.replan_every={self.cfg['replan_every']}: must be >= 1")
+        replan = min(int(self.cfg["replan_every"]), K)  # a plan is K steps long
         data = horizons(train, self.building, K, self.windows)
         val_data = None if val is None else horizons(val, self.building, K, self.windows)
         B, bs = train.n_days, min(int(self.cfg["batch_days"]), train.n_days)
@@ -243,8 +244,7 @@ class MPCCL(MPCC):
             order, costs = rng.permutation(B), []
             for i in range(0, B, bs):
                 offset = int(rng.integers(int(self.cfg["tbptt"]))) if self.cfg["tbptt"] else 0
-                costs.extend(self.rollout(data.days(order[i:i + bs]), update, offset,
-                                          int(self.cfg["replan_every"])).tolist())
+                costs.extend(self.rollout(data.days(order[i:i + bs]), update, offset, replan).tolist())
             return costs
 
         def val_fn() -> float:
