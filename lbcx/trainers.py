@@ -61,8 +61,9 @@ class MPCCLTrainer:
     tbptt: int | None = 96
     #: Training solves the layer every N steps (at most every K, a plan's length) and applies that
     #: plan's next actions in between (1: every step, as the controller runs at test time and on the
-    #: validation days).
-    replan_every: int = 1
+    #: validation days).  4 trains in about a quarter of the layer calls, to a lower validation cost
+    #: than 1 at K=12 (docs/decisions.md).
+    replan_every: int = 4
     #: diffcp's derivative mode: ``lpgd`` (two solves with the objective tilted by +-lpgd_tau x the
     #: incoming gradient), ``dense`` (exact, a dense factorisation of the KKT system) or ``lsqr``.
     derivative: str = "lpgd"

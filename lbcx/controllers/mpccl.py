@@ -12,6 +12,9 @@ cvxpylayers layer choosing each action (all days of a batch in one layer
 call), the exact torch plant stepping, the realised cost accumulated, then
 back-propagation through every solve and the plant -- including the
 linearisation point, which moves with the trajectory -- into ``theta``.
+In training the layer's plan is held for ``replan_every`` steps (default 4):
+the plant runs that plan's next actions, and the layer is solved a quarter as
+often (the choice: docs/decisions.md).
 ``tbptt`` (default 96 steps, 8 h) cuts the day into chunks with an update
 after each, at a random offset per batch: three times more updates per solve,
 at the price of gradients that stop at chunk boundaries (``tbptt: null`` is
