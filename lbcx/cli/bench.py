@@ -210,7 +210,7 @@ def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 70, overrides: tup
               .iloc[:: max(1, len(curve) // 12)].to_string(index=False), flush=True)
         hit = curve[(curve.get("val/cost_mean", pd.Series(dtype=float)) - opt_val) / opt_val <= 0.02]
         rows.append({"bench": f"DPC {program}", "variant": f"K={K}, {epochs} epochs, seed {seed}",
-                     "train_s": round(train_s, 1), "paper_train_s": 3890.5, "target_train_s": 120.0,
+                     "train_s": round(train_s, 1), "paper_train_s": 3890.5, "target_train_s": 60.0,
                      "s_per_grad_step_8_days_1_thread": round(step_s, 3),
                      "s_per_day": round(r.controller_time_s / test.n_days, 4),
                      "paper_s_per_day": paper_test_s("dpc", None, program),
@@ -299,7 +299,9 @@ def bench_parallel(epochs: int = 6, repeats: int = 1) -> list[dict[str, Any]]:
 
 
 #: MPC-CL targets (TOU, K=12): training time, and the test cost against MPC's at K=48 and K=12.
-MPCCL_TARGETS = {"train_s": 1200.0, "vs_mpc48": 0.01, "below_mpc12": 0.15}
+MPCCL_TARGETS = {"train_s": 360.0, "vs_mpc48": 0.01, "below_mpc12": 0.15}
+#: MPC-CL's training-time target at the lookaheads beyond the paper's.
+MPCCL_LONG_TRAIN_S = 1800.0
 
 
 def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8,
@@ -363,6 +365,7 @@ def _mpccl_run(K: int, epochs: int, batch_days: int, seed: int, overrides: tuple
             "epoch_s_projected_288_steps": round((fwd + bwd) * 288, 0), "train_s": round(train_s, 1),
             "peak_rss_gb": round(peak, 2), "target_peak_rss_gb": 8.0 if K == 48 else float("nan"),
             **{f"target_{k}": v if K == 12 else float("nan") for k, v in MPCCL_TARGETS.items()},
+            **({"target_train_s": MPCCL_LONG_TRAIN_S} if K in (24, 48) else {}),
             "paper_train_s": TRAIN_S.get(("mpccl", K), {}).get("tou", float("nan")),
             **{f"rel_error_vs_opt_{k}": round(v / costs["opt"] - 1, 4) for k, v in costs.items() if k != "opt"},
             "vs_mpc48": round(costs["mpccl"] / costs["mpc48"] - 1, 4),
