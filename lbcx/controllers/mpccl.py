@@ -129,6 +129,8 @@ class MPCCL(MPCC):
         if self.windows < 1:
             raise ValueError(f"controller.windows={self.windows}: must be >= 1")
         self.cfg = training.trainer_config(self.trainer, MPCCLTrainer)
+        if int(self.cfg["replan_every"]) < 1:
+            raise ValueError(f"trainer.replan_every={self.cfg['replan_every']}: must be >= 1")
         torch.manual_seed(self.seed)
         self.theta = torch.zeros(self.windows, N_ZONES, dtype=torch.float64, requires_grad=True)
         # q = softplus(q_raw) >= 0 keeps the quadratic form convex; starts near 0.
@@ -231,8 +233,6 @@ class MPCCL(MPCC):
             log.info("MPC-CL: loaded the best checkpoint of run %s; no training", self.checkpoint)
             return
         K = self.horizon or self.lookahead
-        if int(self.cfg["replan_every"]) < 1:
-            raise ValueError(f"trainer.replan_every={self.cfg['replan_every']}: must be >= 1")
         replan = min(int(self.cfg["replan_every"]), K)  # a plan is K steps long
         data = horizons(train, self.building, K, self.windows)
         val_data = None if val is None else horizons(val, self.building, K, self.windows)
