@@ -38,6 +38,10 @@ class DPCTrainer:
     grad_clip: float = 10.0
     #: ``float32`` trains faster; ``float64`` matches the numpy simulator to round-off.
     dtype: str = "float32"
+    #: Training runs the closed loop compiled (``torch.compile``) in pieces of N steps; 0 runs it
+    #: eagerly.  The first compilation of a configuration on a machine takes tens of seconds; torch
+    #: caches it on disk, so later trainings of the same configuration start in seconds.
+    compile_steps: int = 4
     #: A run id: continue that run from its last checkpoint.
     resume_from: str | None = None
 

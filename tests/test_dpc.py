@@ -43,14 +43,21 @@ def test_torch_rollout_is_the_simulator(short_tou, building):
     batch = to_batch(short_tou, building, f, torch.float64, "cpu")
     cost, _ = rollout(None, batch, building, f, actions=torch.as_tensor(u))
     assert np.allclose(cost.numpy(), ref.daily_cost, rtol=1e-12)
+    # In pieces of 5 steps (as training runs it, there compiled) the same numbers to the last bit.
+    pieces, acts = rollout(None, batch, building, f, actions=torch.as_tensor(u), chunk=5)
+    assert torch.equal(pieces, cost) and torch.equal(acts, torch.as_tensor(u))
 
 
-def test_gradient_matches_finite_differences(short_tou, building):
+@pytest.mark.parametrize("compile_steps", [0, 3])
+def test_gradient_matches_finite_differences(short_tou, building, compile_steps):
+    """The training rollout's gradient, eager and compiled (in pieces of 3 of the 12 steps), against
+    central differences of the eager rollout's cost, which the training rollout gives to round-off."""
     sc = short_tou.subset([0, 1])
     sc = type(sc)(**{**sc.__dict__, "w": sc.w[:, :12], "price": sc.price[:, :12],
                      "price_forecast": sc.price_forecast[:, :12], "band_lo": sc.band_lo[:12],
                      "band_hi": sc.band_hi[:12], "times": sc.times[:12]})
-    d = DPC(building, "tou", 3, hidden=[8], trainer={"dtype": "float64"}, progress=False)
+    d = DPC(building, "tou", 3, hidden=[8], trainer={"dtype": "float64", "compile_steps": compile_steps},
+            progress=False)
     batch = to_batch(sc, building, d.features, torch.float64, "cpu")
     weight = d.policy.net[0].weight
 
@@ -58,7 +65,9 @@ def test_gradient_matches_finite_differences(short_tou, building):
         return rollout(d.policy, batch, building, d.features)[0].mean()
 
     d.policy.zero_grad()
-    loss().backward()
+    trained = d.train_rollout(batch).mean()
+    trained.backward()
+    assert trained.item() == pytest.approx(loss().item(), rel=1e-12)
     g = weight.grad[3, 1].item()
     eps = 1e-6
     with torch.no_grad():
@@ -73,7 +82,8 @@ def test_gradient_matches_finite_differences(short_tou, building):
 def test_same_seed_same_curve(short_tou, building):
     curves = []
     for _ in range(2):
-        d = DPC(building, "tou", 3, hidden=[16], trainer={"epochs": 3, "batch_days": 1}, progress=False)
+        d = DPC(building, "tou", 3, hidden=[16], trainer={"epochs": 3, "batch_days": 1, "compile_steps": 0},
+                progress=False)
         d.fit(short_tou)
         curves.append([h["train/cost_mean"] for h in d.history])
     assert curves[0] == curves[1]
@@ -81,7 +91,8 @@ def test_same_seed_same_curve(short_tou, building):
 
 TRAIN = ["controller=dpc", "lookahead=3", "days.train.limit=2", "days.val.limit=1", "days.test.limit=1",
          "days.start_step=120", "days.n_steps=24", "controller.hidden=[16]", "trainer.val_every=1",
-         "trainer.checkpoint_every=1", "trainer.lr=1e-2", "baseline=false", "progress=false"]
+         "trainer.checkpoint_every=1", "trainer.lr=1e-2", "trainer.compile_steps=0", "baseline=false",
+         "progress=false"]
 
 
 def test_training_tracks_checkpoints_and_resumes(tmp_path, monkeypatch):
@@ -149,6 +160,20 @@ def test_settings_are_checked_against_the_trainer_schema_and_the_program_sizes(b
     with pytest.raises(ValueError, match=r"controller\.hidden_by_program has no entry for program 'pc'"):
         DPC(building, "pc", 3, hidden_by_program={"tou": [8]})
     assert DPC(building, "pc", 3, hidden_by_program={"pc": [4, 4]}).hidden_layers == [4, 4]
+    with pytest.raises(ValueError, match=r"trainer.compile_steps=-1: expected >= 0 \(0: eager\)"):
+        DPC(building, "tou", 3, hidden=[8], trainer={"compile_steps": -1})
+
+
+def test_no_cpp_compiler_is_one_clear_error_before_training(building, monkeypatch):
+    import torch._inductor.cpp_builder as cpp
+
+    def missing() -> str:
+        raise cpp.exc.InvalidCxxCompiler
+
+    monkeypatch.setattr(cpp, "get_cpp_compiler", missing)
+    with pytest.raises(ValueError, match=r"none was found \(install g\+\+, or set CXX\): or set trainer.compile_steps"):
+        DPC(building, "tou", 3, hidden=[8])
+    assert DPC(building, "tou", 3, hidden=[8], trainer={"compile_steps": 0}).cfg["compile_steps"] == 0
 
 
 def test_the_chosen_checkpoint_depends_on_the_validation_days_only(tmp_path, monkeypatch):

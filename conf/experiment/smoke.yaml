@@ -18,7 +18,8 @@ grid:
 seeds:
   dpc: 2
 overrides_by_controller:
-  dpc: {trainer: {epochs: 2}, controller: {hidden: [16]}}
+  # Two epochs of a few steps: compiling the rollout would take longer than training it eagerly.
+  dpc: {trainer: {epochs: 2, compile_steps: 0}, controller: {hidden: [16]}}
   mpccl: {trainer: {epochs: 1}}
   rlc: {trainer: {iterations: 1, train_batch_size: 96, minibatch_size: 48, num_epochs: 1}, controller: {hidden: [16]}}
 hydra:

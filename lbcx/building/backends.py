@@ -55,10 +55,12 @@ NUMPY = Ops(
 def _torch_ops() -> Ops:
     import torch
 
-    made: dict[tuple[Any, ...], Any] = {}  # the building's constants as tensors, made once per dtype and device
+    # The building's constants as tensors, made once per dtype and device.  Under torch.compile they are
+    # constants of the graph instead: no cache to read, and none for the compiled code to guard on.
+    made: dict[tuple[Any, ...], Any] = {}
 
     def const(a: Any, c: Sequence[float]) -> Any:
-        if not isinstance(c, tuple):  # not one of the building's (immutable) constants
+        if not isinstance(c, tuple) or torch.compiler.is_compiling():
             return torch.as_tensor(c, dtype=a.dtype, device=a.device)
         key = (c, a.dtype, a.device)
         if key not in made:
@@ -69,6 +71,8 @@ def _torch_ops() -> Ops:
         return a[..., const_index(a, tuple(idx))]  # the same indexing as with the list, its tensor made once
 
     def const_index(a: Any, idx: tuple[int, ...]) -> Any:
+        if torch.compiler.is_compiling():
+            return torch.as_tensor(idx, dtype=torch.long, device=a.device)
         key = (idx, "index", a.device)
         if key not in made:
             made[key] = torch.as_tensor(idx, dtype=torch.long, device=a.device)

@@ -212,8 +212,9 @@ class Stage:
     weights: Weights
     limit: Any = None
 
-    def at(self, t: int) -> Stage:
-        """Step ``t`` of a day's record: ``price[:, t]``, ``lo[t]``, ``hi[t]``, ``limit[:, t]``."""
+    def at(self, t: int | slice) -> Stage:
+        """Step ``t`` of a day's record: ``price[:, t]``, ``lo[t]``, ``hi[t]``, ``limit[:, t]`` (a
+        slice of steps gives those steps' record)."""
         return Stage(self.price[:, t], self.lo[t], self.hi[t], self.weights,
                      None if self.limit is None else self.limit[:, t])
 

@@ -226,7 +226,7 @@ def dpc_step_s(dpc: Any, train: Any, days: int = 8, repeats: int = 3) -> float:
     thread, the policy restored afterwards: the per-step cost the training loop pays."""
     import torch
 
-    from lbcx.controllers.dpc import rollout, to_batch
+    from lbcx.controllers.dpc import to_batch
 
     batch = to_batch(train, dpc.building, dpc.features, dpc.dtype, dpc.device).days(np.arange(days))
     saved = ({k: v.clone() for k, v in dpc.policy.state_dict().items()}, dpc.optimizer.state_dict())
@@ -237,7 +237,7 @@ def dpc_step_s(dpc: Any, train: Any, days: int = 8, repeats: int = 3) -> float:
         for _ in range(repeats + 1):  # the first warms up
             tic = time.perf_counter()
             dpc.optimizer.zero_grad()
-            rollout(dpc.policy, batch, dpc.building, dpc.features)[0].mean().backward()
+            dpc.train_rollout(batch).mean().backward()
             dpc.optimizer.step()
             times.append(time.perf_counter() - tic)
     finally:

@@ -16,6 +16,7 @@ penalty of eq. 13 is identically zero here and is not computed.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -35,6 +36,7 @@ from lbcx.scenario import Observation, Scenario
 from lbcx.trainers import DPCTrainer
 
 log = logging.getLogger(__name__)
+TORCH = get_ops("torch")
 
 # --- the policy -------------------------------------------------------------------------------
 class Policy(nn.Module):
@@ -87,26 +89,55 @@ def to_batch(scenario: Scenario, building: Building, features: Features, dtype: 
                  t(features.exogenous_table(scenario, building)))
 
 
-def rollout(policy: nn.Module, batch: Batch, building: Building, features: Features,
-            actions: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-    """Closed loop on the exact torch plant: daily costs ``[B]`` and actions ``[B, N, 6]``.
-
-    ``actions`` replaces the policy (used to check the rollout against the simulator).
-    """
-    ops = get_ops("torch")
-    x = batch.x0
+def closed_loop(policy: nn.Module | None, building: Building, features: Features, x: torch.Tensor,
+                exo: torch.Tensor, w: torch.Tensor, stages: phy.Stage,
+                actions: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """``n`` steps of the closed loop on the exact torch plant from state ``x`` (``exo [n, B, F]``,
+    ``w [B, n, 6]``, the stages of those steps): the state after them, their summed cost ``[B]`` and
+    the actions ``[B, n, 6]``.  ``actions`` replaces the policy (to check the rollout against the
+    simulator).  Training compiles this function (:class:`DPC`): one compiled piece per ``n`` steps."""
+    ops = TORCH
     total = torch.zeros(x.shape[0], dtype=x.dtype, device=x.device)
     us = []
-    for t in range(batch.w.shape[1]):
+    for t in range(w.shape[1]):
         T = phy.temps(building, x, ops)
-        if actions is None:
-            u = policy(torch.cat([*features.state(x, T), batch.exo[t]], dim=1)).to(x.dtype)
-        else:
-            u = actions[:, t]
-        x, terms = phy.plant_step(building, x, u, batch.w[:, t], batch.stages.at(t), ops, T=T)
+        u = (policy(torch.cat([*features.state(x, T), exo[t]], dim=1)).to(x.dtype) if actions is None
+             else actions[:, t])
+        x, terms = phy.plant_step(building, x, u, w[:, t], stages.at(t), ops, T=T)
         total = total + terms["cost"]
         us.append(u)
-    return total, torch.stack(us, dim=1)
+    return x, total, torch.stack(us, dim=1)
+
+
+def rollout(policy: nn.Module | None, batch: Batch, building: Building, features: Features,
+            actions: torch.Tensor | None = None, steps: Any = closed_loop,
+            chunk: int | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """Whole days in closed loop: daily costs ``[B]`` and actions ``[B, N, 6]``.
+
+    ``steps`` runs ``chunk`` steps at a time (default: the whole day at once); training passes
+    :func:`closed_loop` compiled, in pieces of ``trainer.compile_steps``.
+    """
+    N = batch.w.shape[1]
+    chunk = chunk or N
+    x, total, us = batch.x0, 0.0, []
+    for a in range(0, N, chunk):
+        b = min(a + chunk, N)
+        x, cost, u = steps(policy, building, features, x, batch.exo[a:b], batch.w[:, a:b],
+                           batch.stages.at(slice(a, b)), None if actions is None else actions[:, a:b])
+        total = total + cost
+        us.append(u)
+    return total, torch.cat(us, dim=1)
+
+
+def _check_cpp_compiler() -> None:
+    """``torch.compile`` on the CPU builds C++: refuse before any work when no compiler is found."""
+    from torch._inductor.cpp_builder import get_cpp_compiler
+
+    try:
+        get_cpp_compiler()
+    except Exception as e:  # torch raises its own InvalidCxxCompiler
+        raise ValueError("trainer.compile_steps compiles DPC's training rollout with a C++ compiler, and "
+                         "none was found (install g++, or set CXX): or set trainer.compile_steps=0") from e
 
 
 # --- the controller and its training loop ----------------------------------------------------
@@ -131,6 +162,11 @@ class DPC(PolicyLearner):
         self.dtype = getattr(torch, self.cfg["dtype"])
         if self.init not in ("mid", "min_power"):
             raise ValueError(f"controller.init={self.init!r}: expected mid or min_power")
+        if self.cfg["compile_steps"] < 0:
+            raise ValueError(f"trainer.compile_steps={self.cfg['compile_steps']}: expected >= 0 (0: eager)")
+        if self.cfg["compile_steps"] and self.device == "cpu":
+            _check_cpp_compiler()
+        self._steps = torch.compile(closed_loop) if self.cfg["compile_steps"] else closed_loop
         torch.manual_seed(self.seed)
         self.policy = Policy(self.features.size, self.hidden_layers, self.building.lb, self.building.ub,
                              self.building.u_min_power if self.init == "min_power" else None)
@@ -166,6 +202,10 @@ class DPC(PolicyLearner):
         data = to_batch(train, self.building, self.features, self.dtype, self.device)
         val_data = None if val is None else to_batch(val, self.building, self.features, self.dtype, self.device)
         B, bs, epochs = train.n_days, min(int(cfg["batch_days"]), train.n_days), int(cfg["epochs"])
+        if cfg["compile_steps"]:
+            # Each training compiles afresh (from torch's on-disk cache when it can), so a process that
+            # trains many configurations in turn never reaches dynamo's limit of recompilations.
+            torch.compiler.reset()
 
         def epoch_fn(epoch: int, rng: np.random.Generator) -> list[float]:
             if cfg["lr_schedule"] == "cosine":  # large steps early, fine ones at the end
@@ -174,7 +214,7 @@ class DPC(PolicyLearner):
             self.policy.train()
             order, costs = rng.permutation(B), []
             for i in range(0, B, bs):
-                daily, _ = rollout(self.policy, data.days(order[i:i + bs]), self.building, self.features)
+                daily = self.train_rollout(data.days(order[i:i + bs]))
                 self.optimizer.zero_grad()
                 daily.mean().backward()
                 nn.utils.clip_grad_norm_(self.policy.parameters(), float(cfg["grad_clip"]))
@@ -184,6 +224,14 @@ class DPC(PolicyLearner):
 
         val_fn = None if val_data is None else (lambda: self.evaluate(val_data))
         training.train(self, epoch_fn, val_fn, cfg, tracker, self.seed, self.progress, "DPC epochs")
+
+    def train_rollout(self, batch: Batch) -> torch.Tensor:
+        """Daily costs ``[B]`` of ``batch`` under the policy, differentiable, as training computes them:
+        compiled in pieces of ``trainer.compile_steps`` steps (eagerly at 0)."""
+        chunk = int(self.cfg["compile_steps"]) or None
+        # The start state as a leaf that requires grad, like every later piece's: one compiled graph.
+        batch = dataclasses.replace(batch, x0=batch.x0.detach().requires_grad_())
+        return rollout(self.policy, batch, self.building, self.features, steps=self._steps, chunk=chunk)[0]
 
     @torch.no_grad()
     def evaluate(self, data: Batch) -> float:
