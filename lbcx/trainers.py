@@ -51,8 +51,8 @@ class MPCCLTrainer:
     """MPC-CL training (eq. 11): batches of training days in closed loop through the layer, Adam on theta."""
 
     name: str = "mpccl"
-    #: At K=12 on TOU the validation cost flattens after epoch 8.
-    epochs: int = 9
+    #: Chosen on the validation days at K=12 on TOU (docs/decisions.md).
+    epochs: int = 11
     #: theta's useful scale is O(10) (cost units per K of state): 0.3 learns steadily, 1.0 random-walks.
     lr: float = 0.3
     #: Days per layer call and gradient step.

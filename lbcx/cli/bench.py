@@ -27,7 +27,7 @@ MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   validation cost came within 2% of OPT's on the validation days, online time per day;
   ``--seeds N`` trains N seeds and adds their mean and 95% interval.
 * ``mpccl``: MPC-CL layer time per call (forward, backward) at each ``--mpccl-lookaheads`` K
-  (default 3, 6, 12), the projected epoch time, a training run (``--mpccl-epochs``, default 9) with its
+  (default 3, 6, 12), the projected epoch time, a training run (``--mpccl-epochs``, default the trainer's) with its
   learning curve, the training's peak resident memory, its test error (of the checkpoint
   chosen on the validation days, and of the last epoch's, which nothing chose) beside OPT's,
   MPC-C's and MPC's at the same K and at K=48 (targets, K=12: training <= 1,200 s, within
@@ -71,6 +71,7 @@ from lbcx.paper import TRAIN_S, paper_test_s
 from lbcx.simulate import simulate
 from lbcx.solvers.nlp import build_day_problem
 from lbcx.stats import fmt, seed_interval
+from lbcx.trainers import MPCCLTrainer
 from lbcx.training import score
 
 SECTIONS = ("opt", "sim", "mpc", "dpc", "parallel", "mpccl", "rlc")
@@ -304,7 +305,7 @@ MPCCL_TARGETS = {"train_s": 360.0, "vs_mpc48": 0.01, "below_mpc12": 0.15}
 MPCCL_LONG_TRAIN_S = 1800.0
 
 
-def bench_mpccl(lookaheads: list[int], epochs: int = 9, batch_days: int = 8,
+def bench_mpccl(lookaheads: list[int], epochs: int = MPCCLTrainer.epochs, batch_days: int = 8,
                 seeds: Sequence[int] = (0,), overrides: tuple[str, ...] = ()) -> list[dict[str, Any]]:
     """MPC-CL on TOU: where a training step's time goes, then a training run per K.
 
@@ -494,7 +495,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--repeats", type=int, default=1,
                         help="mpc section: runs per controller, program and K (the median and the range); "
                              "parallel section: interleaved rounds")
-    parser.add_argument("--mpccl-epochs", type=int, default=9)
+    parser.add_argument("--mpccl-epochs", type=int, default=MPCCLTrainer.epochs)
     parser.add_argument("--mpccl-lookaheads", nargs="*", type=int, default=[3, 6, 12],
                         help="mpccl section: the lookaheads to train (the paper's 3, 6, 12; 24 and 48 beyond it)")
     parser.add_argument("--mpccl-override", nargs="*", default=[],
