@@ -59,24 +59,25 @@ def _torch_ops() -> Ops:
     # constants of the graph instead: no cache to read, and none for the compiled code to guard on.
     made: dict[tuple[Any, ...], Any] = {}
 
-    def const(a: Any, c: Sequence[float]) -> Any:
-        if not isinstance(c, tuple) or torch.compiler.is_compiling():
-            return torch.as_tensor(c, dtype=a.dtype, device=a.device)
-        key = (c, a.dtype, a.device)
+    def cached(key: tuple[Any, ...], make: Callable[[], Any]) -> Any:
+        if torch.compiler.is_compiling():
+            return make()
         if key not in made:
-            made[key] = torch.as_tensor(c, dtype=a.dtype, device=a.device)
+            made[key] = make()
         return made[key]
+
+    def const(a: Any, c: Sequence[float]) -> Any:
+        def make() -> Any:
+            return torch.as_tensor(c, dtype=a.dtype, device=a.device)
+
+        if not isinstance(c, tuple):  # not one of the building's (immutable) constants
+            return make()
+        return cached((c, a.dtype, a.device), make)
 
     def take(a: Any, idx: Sequence[int]) -> Any:
-        return a[..., const_index(a, tuple(idx))]  # the same indexing as with the list, its tensor made once
-
-    def const_index(a: Any, idx: tuple[int, ...]) -> Any:
-        if torch.compiler.is_compiling():
-            return torch.as_tensor(idx, dtype=torch.long, device=a.device)
-        key = (idx, "index", a.device)
-        if key not in made:
-            made[key] = torch.as_tensor(idx, dtype=torch.long, device=a.device)
-        return made[key]
+        # The same indexing as with the list, its tensor made once.
+        key = tuple(idx)
+        return a[..., cached((key, "index", a.device), lambda: torch.as_tensor(key, dtype=torch.long, device=a.device))]
 
     return Ops(
         name="torch",
