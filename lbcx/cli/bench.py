@@ -178,12 +178,12 @@ def bench_mpc(programs: list[str], days: int, lookaheads: list[int],
     return rows
 
 
-#: The DPC benchmark's training settings, beside :func:`bench_dpc`'s 110 epochs (their choice:
-#: docs/decisions.md).
+#: The DPC benchmark's training settings and epochs (their choice: docs/decisions.md).
 DPC_BENCH = ("trainer.lr=2e-3", "trainer.batch_days=8")
+DPC_BENCH_EPOCHS = 110
 
 
-def bench_dpc(program: str = "tou", K: int = 3, epochs: int = 110, overrides: tuple[str, ...] = DPC_BENCH,
+def bench_dpc(program: str = "tou", K: int = 3, epochs: int = DPC_BENCH_EPOCHS, overrides: tuple[str, ...] = DPC_BENCH,
               seeds: Sequence[int] = (0,)) -> list[dict[str, Any]]:
     """Train DPC on the training days, choose its checkpoint on the validation days, test on August:
     curve, wall time, relative error vs OPT; one row per seed, then their mean and 95% interval."""
@@ -500,7 +500,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
                         help="mpccl section: the lookaheads to train (the paper's 3, 6, 12; 24 and 48 beyond it)")
     parser.add_argument("--mpccl-override", nargs="*", default=[],
                         help="config overrides for the MPC-CL runs, e.g. trainer.replan_every=3")
-    parser.add_argument("--dpc-epochs", type=int, default=110)
+    parser.add_argument("--dpc-epochs", type=int, default=DPC_BENCH_EPOCHS)
     parser.add_argument("--seeds", type=int, default=1,
                         help="dpc, mpccl and rlc sections: training runs per setting (then their mean and 95%% "
                              "interval)")
