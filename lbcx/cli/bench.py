@@ -305,6 +305,16 @@ MPCCL_TARGETS = {"train_s": 360.0, "vs_mpc48": 0.01, "below_mpc12": 0.15}
 MPCCL_LONG_TRAIN_S = 1800.0
 
 
+def mpccl_targets(K: int) -> dict[str, float]:
+    """The targets of a K's row: K=12's (:data:`MPCCL_TARGETS`), the training time at K = 24 and 48,
+    NaN where a K has none."""
+    nan = float("nan")
+    targets = {k: v if K == 12 else nan for k, v in MPCCL_TARGETS.items()}
+    if K in (24, 48):
+        targets["train_s"] = MPCCL_LONG_TRAIN_S
+    return {f"target_{k}": v for k, v in targets.items()}
+
+
 def bench_mpccl(lookaheads: list[int], epochs: int = MPCCLTrainer.epochs, batch_days: int = 8,
                 seeds: Sequence[int] = (0,), overrides: tuple[str, ...] = ()) -> list[dict[str, Any]]:
     """MPC-CL on TOU: where a training step's time goes, then a training run per K.
@@ -365,8 +375,7 @@ def _mpccl_run(K: int, epochs: int, batch_days: int, seed: int, overrides: tuple
             "layer_fwd_s_per_call_all_days": round(fwd, 3), "layer_bwd_s_per_call_all_days": round(bwd, 3),
             "epoch_s_projected_288_steps": round((fwd + bwd) * 288, 0), "train_s": round(train_s, 1),
             "peak_rss_gb": round(peak, 2), "target_peak_rss_gb": 8.0 if K == 48 else float("nan"),
-            **{f"target_{k}": v if K == 12 else float("nan") for k, v in MPCCL_TARGETS.items()},
-            **({"target_train_s": MPCCL_LONG_TRAIN_S} if K in (24, 48) else {}),
+            **mpccl_targets(K),
             "paper_train_s": TRAIN_S.get(("mpccl", K), {}).get("tou", float("nan")),
             **{f"rel_error_vs_opt_{k}": round(v / costs["opt"] - 1, 4) for k, v in costs.items() if k != "opt"},
             "vs_mpc48": round(costs["mpccl"] / costs["mpc48"] - 1, 4),
