@@ -1,16 +1,21 @@
-"""The small office as a Gymnasium environment: one episode is one day.
+"""The small office as Gymnasium environments: one episode is one day.
 
 * observation: the feature vector of eq. 14 (:mod:`lbcx.features`, the one
   DPC uses), float32;
 * action: the 6-D box normalised to ``[-1, 1]`` (clipped, then scaled to
   ``[lb, ub]``), so off-the-shelf policies with Gaussian heads fit it;
 * reward: minus the stage cost of :func:`lbcx.building.physics.plant_step`
-  (the one cost definition), charged on the realised price; the cost terms
-  are in ``info``;
-* reset: a random day of the split (seeded through ``reset(seed=...)``), or
-  ``options={"day": i}``; every episode starts from the scenario's ``T0``.
+  (the one cost definition), charged on the realised price;
+* reset: random days of the split (seeded through ``reset(seed=...)``), or
+  ``options={"day": i}`` (``"days"`` for the vector env); every episode starts
+  from the scenario's ``T0``.
 
-The plant steps with the exact bilinear model, the simulator's own step.
+:class:`SmallOfficeEnv` is one day at a time (its cost terms in ``info``);
+:class:`SmallOfficeVecEnv` steps ``num_envs`` days as one batch, which is what
+RLC samples from: every episode lasts the day's ``n_steps``, so the batch's
+days start and end together and one observation and one plant step serve them
+all.  Both step :class:`DayBatch`, the one loop body: the exact bilinear plant
+(the simulator's own step) and the observation of :meth:`Scenario.observe`.
 """
 
 from __future__ import annotations
@@ -32,6 +37,76 @@ def unit_to_box(building: Building, a: np.ndarray) -> np.ndarray:
     return building.lb + 0.5 * (a + 1.0) * (building.ub - building.lb)
 
 
+def box_to_unit(building: Building, u: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`unit_to_box` (for replaying schedules), float32."""
+    return (2.0 * (np.asarray(u, dtype=float) - building.lb) / (building.ub - building.lb) - 1.0).astype(np.float32)
+
+
+def _spaces(features: Features) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    # Features are scaled to O(1) (lbcx.features.FeatureScales); the bound only guards against nonsense.
+    return (gym.spaces.Box(-100.0, 100.0, (features.size,), np.float32),
+            gym.spaces.Box(-1.0, 1.0, (N_ACTIONS,), np.float32))
+
+
+def _resolve(program: str, lookahead: int, split: str, overrides: tuple[str, ...],
+             scenario: Scenario | None, building: Building | None) -> tuple[Scenario, Building]:
+    """The given scenario and building, or those of lbcx's config for ``program`` and ``split``."""
+    if scenario is not None and building is not None:
+        return scenario, building
+    from lbcx.app import build, compose_config
+
+    exp = build(compose_config([f"program={program}", f"lookahead={lookahead}", "progress=false", *overrides]))
+    return exp.scenario(split), exp.building
+
+
+class DayBatch:
+    """A batch of days of one scenario stepped together from step 0: state, previous action, clock."""
+
+    def __init__(self, scenario: Scenario, building: Building, lookahead: int) -> None:
+        self.scenario, self.building, self.lookahead = scenario, building, int(lookahead)
+        self.features = Features(scenario.program, self.lookahead)
+        self.days = np.zeros(0, dtype=int)
+        self.t = 0
+        self._sc: Scenario | None = None
+
+    def start(self, days: np.ndarray, key: str = "days") -> np.ndarray:
+        """Start ``days`` (indices into the scenario) from ``T0``; their first observations ``[B, size]``.
+
+        A day out of range is refused naming the reset option ``key`` it came from.
+        """
+        n = self.scenario.n_days
+        days = np.asarray(days, dtype=int)
+        bad = days[(days < 0) | (days >= n)]
+        if bad.size:
+            raise ValueError(f"options.{key}={int(bad[0])}: the scenario has days 0..{n - 1}")
+        self.days, self._sc, self.t = days, self.scenario.subset(days), 0
+        self._stages = self._sc.stages
+        self.x = self.building.state_from_temps(self._sc.T0)
+        self.u_prev = np.repeat(self.building.u_min_power[None], len(days), axis=0)
+        return self.observe()
+
+    def observe(self) -> np.ndarray:
+        """The features of the current step (after the last step: that step's forecasts), float32."""
+        t = min(self.t, self.scenario.n_steps - 1)
+        obs = self._sc.observe(self.building, t, self.x, self.u_prev, self.lookahead)
+        return self.features(obs).astype(np.float32)
+
+    def step(self, action: np.ndarray) -> dict[str, np.ndarray]:
+        """Apply ``action`` ``[B, 6]`` in ``[-1, 1]`` to every day; the step's cost terms ``[B]``."""
+        if self._sc is None:
+            raise RuntimeError("step() before reset()")
+        if self.t >= self.scenario.n_steps:
+            raise RuntimeError("step() after the end of the day; call reset()")
+        u = unit_to_box(self.building, action)
+        self.x, terms = phy.plant_step(self.building, self.x, u, self._sc.w[:, self.t], self._stages.at(self.t))
+        self.u_prev, self.t = u, self.t + 1
+        return terms
+
+    @property
+    def done(self) -> bool:
+        return self.t == self.scenario.n_steps
+
+
 class SmallOfficeEnv(gym.Env):
     """The five-zone building under one DR program, a day per episode."""
 
@@ -40,20 +115,12 @@ class SmallOfficeEnv(gym.Env):
     def __init__(self, program: str = "tou", lookahead: int = 3, split: str = "train",
                  overrides: tuple[str, ...] = (), scenario: Scenario | None = None,
                  building: Building | None = None):
-        if scenario is None or building is None:
-            from lbcx.app import build, compose_config
-
-            exp = build(compose_config([f"program={program}", f"lookahead={lookahead}", "progress=false",
-                                        *overrides]))
-            scenario, building = exp.scenario(split), exp.building
-        self.scenario, self.building, self.lookahead = scenario, building, int(lookahead)
-        self.features = Features(scenario.program, self.lookahead)
-        # Features are scaled to O(1) (lbcx.features.FeatureScales); the bound only guards against nonsense.
-        self.observation_space = gym.spaces.Box(-100.0, 100.0, (self.features.size,), np.float32)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (N_ACTIONS,), np.float32)
-        self._lb, self._ub = building.lb, building.ub
+        scenario, building = _resolve(program, lookahead, split, overrides, scenario, building)
+        self.batch = DayBatch(scenario, building, lookahead)
+        self.scenario, self.building, self.lookahead = scenario, building, self.batch.lookahead
+        self.features = self.batch.features
+        self.observation_space, self.action_space = _spaces(self.features)
         self.day = 0
-        self._day_sc: Scenario | None = None
 
     def action_to_u(self, action: np.ndarray) -> np.ndarray:
         """``[-1, 1]^6`` to the action box (clipped first)."""
@@ -61,35 +128,65 @@ class SmallOfficeEnv(gym.Env):
 
     def u_to_action(self, u: np.ndarray) -> np.ndarray:
         """The inverse of :meth:`action_to_u` (for replaying schedules)."""
-        return (2.0 * (np.asarray(u, dtype=float) - self._lb) / (self._ub - self._lb) - 1.0).astype(np.float32)
-
-    def _obs(self) -> np.ndarray:
-        t = min(self.t, self.scenario.n_steps - 1)  # after the last step: that step's forecasts
-        obs = self._day_sc.observe(self.building, t, self.x[None], self.u_prev[None], self.lookahead)
-        return self.features(obs)[0].astype(np.float32)
+        return box_to_unit(self.building, u)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        n = self.scenario.n_days
         day = (options or {}).get("day")
-        self.day = int(self.np_random.integers(n)) if day is None else int(day)
-        if not 0 <= self.day < n:
-            raise ValueError(f"options.day={self.day}: the scenario has days 0..{n - 1}")
-        self._day_sc = self.scenario.subset([self.day])
-        self._stages = self._day_sc.stages
-        self.t = 0
-        self.x = self.building.state_from_temps(self.scenario.T0[self.day])
-        self.u_prev = self.building.u_min_power
-        return self._obs(), {"date": self.scenario.days[self.day].strftime("%Y-%m-%d")}
+        self.day = int(self.np_random.integers(self.scenario.n_days)) if day is None else int(day)
+        obs = self.batch.start(np.array([self.day]), key="day")
+        return obs[0], {"date": self.scenario.days[self.day].strftime("%Y-%m-%d")}
 
     def step(self, action: np.ndarray):
-        if self._day_sc is None:
-            raise RuntimeError("step() before reset()")
-        if self.t >= self.scenario.n_steps:
-            raise RuntimeError("step() after the end of the day; call reset()")
-        sc, t = self._day_sc, self.t
-        u = self.action_to_u(action)
-        x, terms = phy.plant_step(self.building, self.x[None], u[None], sc.w[:, t], self._stages.at(t))
-        self.x, self.u_prev, self.t = x[0], u, t + 1
+        terms = self.batch.step(np.asarray(action)[None])
         info = {k: float(v[0]) for k, v in terms.items() if k in phy.COST_TERMS}
-        return self._obs(), -info["cost"], self.t == sc.n_steps, False, info
+        return self.batch.observe()[0], -info["cost"], self.batch.done, False, info
+
+
+class SmallOfficeVecEnv(gym.vector.VectorEnv):
+    """``num_envs`` days of the building stepped as one batch (Gymnasium's vector API, next-step autoreset).
+
+    Every day has the scenario's ``n_steps``, so all episodes end on the same step; the step after
+    that starts a fresh draw of ``num_envs`` days (reward 0, not terminated), as Gymnasium's
+    ``NEXT_STEP`` autoreset does and RLlib's env runners expect.  ``reward_scale`` multiplies the
+    rewards (PPO's value loss is clipped; the cost itself is unchanged).  ``infos`` are empty: the
+    cost terms are :class:`SmallOfficeEnv`'s.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 8, program: str = "tou", lookahead: int = 3, split: str = "train",
+                 overrides: tuple[str, ...] = (), scenario: Scenario | None = None,
+                 building: Building | None = None, reward_scale: float = 1.0):
+        if int(num_envs) < 1:
+            raise ValueError(f"num_envs={num_envs}: must be >= 1")
+        scenario, building = _resolve(program, lookahead, split, overrides, scenario, building)
+        self.batch = DayBatch(scenario, building, lookahead)
+        self.scenario, self.building, self.features = scenario, building, self.batch.features
+        self.num_envs, self.reward_scale = int(num_envs), float(reward_scale)
+        self.single_observation_space, self.single_action_space = _spaces(self.features)
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, self.num_envs)
+        self._autoreset = False
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start ``num_envs`` days drawn with replacement, or ``options={"days": [...]}``."""
+        super().reset(seed=seed)
+        days = (options or {}).get("days")
+        if days is None:
+            days = self.np_random.integers(self.scenario.n_days, size=self.num_envs)
+        elif len(days) != self.num_envs:
+            raise ValueError(f"options.days has {len(days)} days for num_envs={self.num_envs}")
+        self._autoreset = False
+        return self.batch.start(np.asarray(days)), {}
+
+    def step(self, actions: np.ndarray):
+        if self._autoreset:
+            obs, _ = self.reset()
+            zeros = np.zeros(self.num_envs, dtype=bool)
+            return obs, np.zeros(self.num_envs), zeros, zeros, {}
+        terms = self.batch.step(np.asarray(actions).reshape(self.num_envs, N_ACTIONS))
+        done = self.batch.done
+        self._autoreset = done
+        return (self.batch.observe(), -self.reward_scale * np.asarray(terms["cost"], dtype=float),
+                np.full(self.num_envs, done), np.zeros(self.num_envs, dtype=bool), {})
