@@ -483,7 +483,8 @@ def fit(exp: Experiment, controller: Any) -> dict[str, float]:
     """Train a learner on the training days, choosing its checkpoint on the validation days (never the
     test days: they are touched once, by :func:`evaluate`); its seconds (``train/time_s``) and, for a
     learner that trained (rather than loaded a checkpoint), the peak resident memory of the training
-    process (``train/peak_rss_gb``, :mod:`lbcx.memory`; RLlib's env runners not counted)."""
+    process (``train/peak_rss_gb``, :mod:`lbcx.memory`; RLlib's env runners not counted) and what the
+    learner reports of its curve (``train_summary``: e.g. RLC's env steps per second)."""
     if not hasattr(controller, "fit"):
         return {"train/time_s": 0.0}
     memory.reset_peak()
@@ -492,7 +493,7 @@ def fit(exp: Experiment, controller: Any) -> dict[str, float]:
     seconds = {"train/time_s": time.perf_counter() - tic}
     if getattr(controller, "checkpoint", None):  # it loaded another run's training: no training to measure
         return seconds
-    return {**seconds, "train/peak_rss_gb": memory.peak_rss_gb()}
+    return {**seconds, "train/peak_rss_gb": memory.peak_rss_gb(), **getattr(controller, "train_summary", {})}
 
 
 def log_results(job: Job, controller: Any, rollout: Rollout, daily: pd.DataFrame, means: dict[str, float],

@@ -12,6 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+#: RLC's default budget in environment steps (the same on every machine; docs/decisions.md has its
+#: wall time here).
+ENV_STEPS_BUDGET = 1_750_000
+
 
 @dataclass
 class NoTrainer:
@@ -80,16 +84,21 @@ class MPCCLTrainer:
 
 @dataclass
 class PPOTrainer:
-    """PPO for RLC (RLlib).  Training stops at the first budget reached (null: no limit from that one)."""
+    """PPO for RLC (RLlib).  Training stops at the first budget reached (null: no limit from that one)
+    or when the validation cost plateaus."""
 
     name: str = "ppo"
-    iterations: int | None = 50
-    env_steps: int | None = None
+    iterations: int | None = None
+    env_steps: int | None = ENV_STEPS_BUDGET
     wall_s: float | None = None
+    #: Stop once ``plateau_checks`` validation checks in a row have not beaten the best before them by
+    #: more than ``plateau_tol`` (relative); null: train to the budget.
+    plateau_checks: int | None = 10
+    plateau_tol: float = 0.005
     #: A number, or RLlib's schedule ``[[env_steps, lr], ...]`` from step 0, linear between its points.
-    lr: Any = 5e-5
-    #: Environment steps per update (16 days of 288 steps: 2 per environment of the 1 x 8 sampling)
-    #: and per SGD minibatch.
+    lr: Any = 3e-4
+    #: Environment steps per update (one day of 288 steps per environment of the 1 x 16 sampling) and
+    #: per SGD minibatch; SGD passes over each batch.
     train_batch_size: int = 4608
     minibatch_size: int = 576
     num_epochs: int = 10
@@ -97,27 +106,35 @@ class PPOTrainer:
     lambda_: float = 0.95
     clip_param: float = 0.2
     entropy_coeff: float = 0.0
-    #: The value loss is clipped here; PPO learns from reward_scale x (-stage cost), so that a day's
-    #: return is O(10), not O(1000) (curves stay in cost units).
+    #: The value loss is clipped here and weighted by vf_loss_coeff; PPO learns from reward_scale x
+    #: (-stage cost), so that a day's return is O(10), not O(1000) (curves stay in cost units).  The
+    #: observations need no running normalisation: the features are scaled to O(1) by fixed,
+    #: documented constants (lbcx.features.FeatureScales), the same at training and test time.
     vf_clip_param: float = 10.0
+    vf_loss_coeff: float = 1.0
     reward_scale: float = 0.01
     #: Stabilisers of continuous-control PPO (CleanRL's): the gradient's global norm clipped at
     #: grad_clip (null: none, RLlib's default), one learned log std per action (free_log_std; false:
-    #: output per state, RLlib's default); use_kl_loss: PPO's adaptive KL penalty (RLlib's default).
+    #: output per state, RLlib's default); use_kl_loss: PPO's adaptive KL penalty, starting at
+    #: kl_coeff and adapted towards kl_target (RLlib's defaults).
     grad_clip: float | None = 0.5
     use_kl_loss: bool = True
+    kl_coeff: float = 0.2
+    kl_target: float = 0.01
     free_log_std: bool = True
     #: The Gaussian policy's initial log std in the [-1, 1] action space (null: RLlib's, std about 1).
     init_log_std: float | None = None
-    #: Sampling: 0 runners samples in the driver; N remote runners with M environments each, stepped
-    #: as one gymnasium vector env (RLlib's per-step overhead is paid once per vector step).
-    num_env_runners: int = 1
-    num_envs_per_env_runner: int = 8
+    #: Sampling: each env runner steps num_envs_per_env_runner days as one batch
+    #: (lbcx.envs.SmallOfficeVecEnv) with one policy forward pass per step; 0 runners samples in the
+    #: training process (on one machine PPO samples and learns in turn, so a remote runner only adds
+    #: a process); N remote runners spread over a Ray cluster's nodes.
+    num_env_runners: int = 0
+    num_envs_per_env_runner: int = 16
     #: null: start Ray locally (num_cpus null = all); ``auto`` or ``ray://host:10001`` attaches to a cluster.
     ray_address: str | None = None
     num_cpus: int | None = None
-    val_every: int = 5
-    checkpoint_every: int = 5
+    val_every: int = 10
+    checkpoint_every: int = 10
     resume_from: str | None = None
 
 

@@ -108,6 +108,25 @@ def score(history: list[dict[str, float]], by_val: bool) -> float:
     return min((r[key] for r in history if key in r), default=float("inf"))
 
 
+def plateaued(history: list[dict[str, float]], checks: int | None, tol: float = 0.0) -> bool:
+    """Whether the last ``checks`` validation costs of ``history`` all failed to beat the best before them
+    by more than ``tol`` (relative); never with fewer checks than that, or with ``checks`` None."""
+    vals = [r["val/cost_mean"] for r in history if "val/cost_mean" in r]
+    if checks is None or len(vals) <= checks:
+        return False
+    return min(vals[-checks:]) > (1.0 - tol) * min(vals[:-checks])
+
+
+def curve_summary(history: list[dict[str, float]]) -> dict[str, float]:
+    """What a learning curve cost: env steps per second over the whole run, and the wall seconds and env
+    steps at which the best validation cost (the tested checkpoint) was reached."""
+    last = history[-1]
+    rows = [r for r in history if "val/cost_mean" in r]
+    best = min(rows, key=lambda r: r["val/cost_mean"]) if rows else last
+    return {"train/env_steps_per_s": last["env_steps"] / max(last["wall_s"], 1e-9),
+            "train/time_to_best_s": best["wall_s"], "train/env_steps_to_best": best["env_steps"]}
+
+
 def metrics(row: dict[str, float]) -> dict[str, float]:
     return {k: v for k, v in row.items() if "/" in k} | {"train/wall_s": row["wall_s"]}
 

@@ -119,3 +119,39 @@ def test_multirun_attaches_to_a_running_cluster(ray_head, tmp_path):
     assert runs["metrics.test/cost_mean"].notna().all() and (runs["metrics.test/cost_mean"] > 0).all()
     assert len(list((tmp_path / "sweep").glob("[01]-*"))) == 2  # each job's Hydra output dir
     assert not (work / "runs").exists()  # the jobs wrote only where the overrides point
+
+
+@pytest.mark.slow
+def test_rlc_env_runners_spread_over_the_nodes_of_a_cluster(tmp_path):
+    """`trainer.ray_address` attaches RLC to a running cluster (two 1-CPU nodes on this machine, Ray's own
+    test cluster): its two env runners sample on different nodes, and the same PPO iteration runs there."""
+    from ray.cluster_utils import Cluster
+
+    from lbcx.app import build, compose_config
+
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False})
+    try:
+        cluster.add_node(num_cpus=1)
+        cluster.wait_for_nodes()
+        exp = build(compose_config([
+            "controller=rlc", "lookahead=3", "days.train.limit=2", "days.val.limit=1", "days.start_step=120",
+            "days.n_steps=24", "controller.hidden=[16]", "trainer.train_batch_size=96", "trainer.minibatch_size=48",
+            "trainer.num_epochs=1", "trainer.iterations=1", "trainer.num_env_runners=2",
+            "trainer.num_envs_per_env_runner=2", f"trainer.ray_address={cluster.address}", "progress=false"]))
+        rlc = exp.controller()
+        rlc._ray()
+        algo = rlc.algorithm_config(exp.scenario("train")).build_algo()
+        try:
+            import ray
+
+            nodes = algo.env_runner_group.foreach_env_runner(lambda r: ray.get_runtime_context().get_node_id(),
+                                                             local_env_runner=False)
+            assert len(nodes) == 2 and len(set(nodes)) == 2
+            assert algo.train()["num_env_steps_sampled_lifetime"] == 96
+        finally:
+            algo.stop()
+    finally:
+        import ray
+
+        ray.shutdown()
+        cluster.shutdown()

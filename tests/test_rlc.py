@@ -87,21 +87,30 @@ def test_initial_log_std_reaches_the_learner_and_the_samplers(free: bool):
         algo.stop()
 
 
-def test_env_runners_draw_their_own_days(short_tou, building):
-    """RLlib seeds runner i's environment j with seed + i + j; the runner offset keeps their day sequences apart."""
+def test_env_runners_step_their_days_as_one_batch(short_tou, building):
+    """RLlib's vector entry point asks the creator for num_envs environments: one batch of days, its
+    rewards scaled as the single env's; each runner's seed (RLlib: seed + runner index) draws its own days."""
+    import numpy as np
+
     from lbcx.controllers.rlc import _env_creator
+    from lbcx.envs import SmallOfficeVecEnv
 
-    class EnvContext(dict):  # what RLlib passes the creator: the env config plus the runner's index
-        worker_index = 0
+    cfg = {"scenario": short_tou, "building": building, "lookahead": 3, "reward_scale": 0.01}
+    vec, single = _env_creator({**cfg, "num_envs": 4}), _env_creator(cfg)
+    assert isinstance(vec, SmallOfficeVecEnv) and vec.num_envs == 4
+    vec.reset(options={"days": [1] * 4})
+    single.reset(options={"day": 1})
+    a = np.full((4, 6), 0.3, dtype=np.float32)
+    _, r_vec, _, _, _ = vec.step(a)
+    _, r_single, _, _, _ = single.step(a[0])
+    np.testing.assert_allclose(r_vec, r_single, rtol=1e-12)
 
-    def days(worker: int, seed: int) -> list[str]:
-        ctx = EnvContext(scenario=short_tou, building=building, lookahead=3)
-        ctx.worker_index = worker
-        env = _env_creator(ctx)
-        return [env.reset(seed=seed)[1]["date"]] + [env.reset()[1]["date"] for _ in range(15)]
+    def days(seed: int) -> list[int]:
+        env = _env_creator({**cfg, "num_envs": 8})
+        env.reset(seed=seed)
+        return env.batch.days.tolist()
 
-    assert days(0, 7) == days(0, 7)  # seeded: repeatable
-    assert days(1, 7 + 1 + 1) != days(2, 7 + 2 + 0)  # the same RLlib seed on two runners
+    assert days(7) == days(7) and days(7) != days(8)
 
 
 def test_learning_rate_takes_a_schedule_and_refuses_a_bad_one():

@@ -98,3 +98,22 @@ def test_a_resumed_run_is_the_uninterrupted_run(monkeypatch):
     other = Toy()
     training.train(other, other.epoch_fn(), other.val, CFG, None, seed=4, progress=False)
     assert curve(other) != curve(straight)
+
+
+def test_plateau_waits_for_its_checks_and_counts_only_real_improvements():
+    """Stop when the last N validation costs all fail to beat the best before them by more than tol."""
+    from lbcx.training import curve_summary, plateaued
+
+    def rows(vals):
+        return [{"wall_s": 10.0 * i, "env_steps": 100.0 * i, **({} if v is None else {"val/cost_mean": v})}
+                for i, v in enumerate(vals)]
+
+    falling = rows([100, None, 90, 80, None, 70])
+    assert not plateaued(falling, 2) and not plateaued(falling, None)
+    flat = rows([100, 90, 91, 90.5])
+    assert plateaued(flat, 2) and not plateaued(flat, 3)  # the last 3 checks hold the drop to 90
+    assert not plateaued(rows([100, 90]), 2)  # fewer checks than asked: never
+    slow = rows([100, 99.9, 99.8])  # 0.1% better each check
+    assert not plateaued(slow, 2, tol=0.0) and plateaued(slow, 2, tol=0.005)
+    summary = curve_summary(rows([100, None, 80, 85]))
+    assert summary == {"train/env_steps_per_s": 10.0, "train/time_to_best_s": 20.0, "train/env_steps_to_best": 200.0}

@@ -1,16 +1,18 @@
 """RLC: PPO on the building environment with Ray RLlib (paper sections 3.5, 4.2).
 
 Training runs RLlib's PPO (new API stack, torch) on
-:class:`lbcx.envs.SmallOfficeEnv` over the training days: policy and value
-networks per program (paper: [512, 512] for TOU and RTP, [32, 32] for PC),
-GAE, a budget in iterations, environment steps or wall seconds.  Ray starts
-locally by default; ``trainer.ray_address`` attaches to a running cluster
-(``auto`` or ``ray://host:port``), which is how training scales past one machine
-(``num_env_runners`` remote samplers, ``num_envs_per_env_runner`` each).
-A job launched as a Ray task (``hydra/launcher=ray``) finds Ray connected and
-does not start it again: its env runners (one by default; none,
-``num_env_runners=0``, samples in the job's own process) are actors of that
-cluster, owned by the job and stopped with it.
+:class:`lbcx.envs.SmallOfficeVecEnv` over the training days: each env runner
+steps ``num_envs_per_env_runner`` days as one numpy batch (RLlib's vector entry
+point), with one policy forward pass per step for all of them; policy and value
+networks per program (``hidden_by_program``), GAE, a budget in env steps,
+iterations or wall seconds, and a stop when the validation cost plateaus.
+Ray starts locally by default and PPO samples in the training process
+(``num_env_runners=0``: on one machine sampling and learning take turns, so a
+remote runner would only add a process); ``trainer.ray_address`` attaches to a
+running cluster (``auto`` or ``ray://host:port``), where ``num_env_runners``
+remote samplers spread over its nodes.  A job launched as a Ray task
+(``hydra/launcher=ray``) finds Ray connected and does not start it again: its
+env runners are actors of that cluster, owned by the job and stopped with it.
 
 The test evaluation runs the deterministic (mean) action of the trained
 policy through the same simulator as every other controller.  Curves,
@@ -43,7 +45,7 @@ from lbcx.controllers.policy import PolicyLearner
 from lbcx.envs.building import unit_to_box
 from lbcx.scenario import Observation, Scenario
 from lbcx.trainers import PPOTrainer
-from lbcx.training import artifact_path, metrics, score
+from lbcx.training import artifact_path, curve_summary, metrics, plateaued, score
 
 log = logging.getLogger(__name__)
 
@@ -77,36 +79,16 @@ def grad_clip_setting(value: Any) -> float | None:
     return None if value is None else float(value)
 
 
-#: Seed offset between env runners (more than any runner's number of environments).
-RUNNER_SEED_STRIDE = 100_000
+def _env_creator(cfg: Mapping[str, Any]) -> gym.Env | gym.vector.VectorEnv:
+    """RLlib's env creator: the days of ``num_envs`` environments as one batch (its vector entry
+    point), or one day at a time when RLlib asks for a single environment."""
+    from lbcx.envs import SmallOfficeEnv, SmallOfficeVecEnv
 
-
-class RunnerSeed(gym.Wrapper):
-    """Offset the reset seed by the env runner's index.
-
-    RLlib seeds runner ``i`` with ``seed + i`` and its vector env seeds
-    environment ``j`` with that plus ``j``, so runner 1's environment 1 and
-    runner 2's environment 0 would draw the same days.  With the offset every
-    environment of every runner draws its own sequence.
-    """
-
-    def __init__(self, env: gym.Env, worker: int) -> None:
-        super().__init__(env)
-        self.offset = RUNNER_SEED_STRIDE * worker
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
-        return self.env.reset(seed=None if seed is None else seed + self.offset, options=options)
-
-
-def _env_creator(cfg: Mapping[str, Any]) -> gym.Env:
-    from lbcx.envs import SmallOfficeEnv
-
-    worker = int(getattr(cfg, "worker_index", 0) or 0)  # RLlib passes an EnvContext
     cfg = dict(cfg)
     scale = float(cfg.pop("reward_scale", 1.0))
+    if "num_envs" in cfg:
+        return SmallOfficeVecEnv(**cfg, reward_scale=scale)
     env: gym.Env = SmallOfficeEnv(**cfg)
-    if worker:
-        env = RunnerSeed(env, worker)
     return env if scale == 1.0 else gym.wrappers.TransformReward(env, lambda r: scale * r)
 
 
@@ -156,12 +138,14 @@ class RLC(PolicyLearner):
         return (PPOConfig()
                 .environment(env=ENV_NAME, env_config=env_cfg)
                 .env_runners(num_env_runners=int(c["num_env_runners"]),
-                             num_envs_per_env_runner=int(c["num_envs_per_env_runner"]))
+                             num_envs_per_env_runner=int(c["num_envs_per_env_runner"]),
+                             gym_env_vectorize_mode=gym.VectorizeMode.VECTOR_ENTRY_POINT)
                 .training(lr=lr_setting(c["lr"]), train_batch_size_per_learner=int(c["train_batch_size"]),
                           minibatch_size=int(c["minibatch_size"]), num_epochs=int(c["num_epochs"]),
                           gamma=float(c["gamma"]), lambda_=float(c["lambda_"]), clip_param=float(c["clip_param"]),
                           entropy_coeff=float(c["entropy_coeff"]), vf_clip_param=float(c["vf_clip_param"]),
-                          use_gae=True, use_kl_loss=bool(c["use_kl_loss"]),
+                          vf_loss_coeff=float(c["vf_loss_coeff"]), use_gae=True, use_kl_loss=bool(c["use_kl_loss"]),
+                          kl_coeff=float(c["kl_coeff"]), kl_target=float(c["kl_target"]),
                           grad_clip=grad_clip_setting(c["grad_clip"]))
                 .rl_module(model_config=DefaultModelConfig(fcnet_hiddens=hidden, head_fcnet_hiddens=[],
                                                            vf_share_layers=False,
@@ -186,7 +170,8 @@ class RLC(PolicyLearner):
 
     # --- training
     def fit(self, train: Scenario, tracker: Any = None, val: Scenario | None = None) -> None:
-        """PPO until the budget is spent; curves per iteration; the best policy is kept for the test."""
+        """PPO until the budget is spent or the validation cost plateaus; curves per iteration; the best
+        policy is kept for the test."""
         if self.checkpoint:
             algo = self._restore(self.checkpoint, "best")
             self._module = algo.get_module()
@@ -207,9 +192,12 @@ class RLC(PolicyLearner):
         self._algo = algo
         best, best_state = score(self.history, val is not None), self._best_state
         wall0 = time.perf_counter() - (self.history[-1]["wall_s"] if self.history else 0.0)
-        bar = tqdm(desc="RLC iterations", total=c["iterations"], disable=not self.progress, leave=False,
-                   initial=len(self.history))
-        last = self._spent(wall0)
+        # Progress in env steps towards that budget (in iterations when the budget is iterations).
+        by_steps = c["env_steps"] is not None or c["iterations"] is None
+        bar = tqdm(desc="RLC env steps" if by_steps else "RLC iterations", disable=not self.progress, leave=False,
+                   total=c["env_steps"] if by_steps else c["iterations"], unit_scale=by_steps,
+                   initial=(self.history[-1]["env_steps"] if self.history else 0) if by_steps else len(self.history))
+        last = self._spent(wall0) or self.plateau
         while not last:  # decided once per iteration, so the last iteration is always the validated one
             res = algo.train()
             er = res.get("env_runners", {})
@@ -223,7 +211,11 @@ class RLC(PolicyLearner):
             if val is not None and (it % int(c["val_every"]) == 0 or last):
                 row["val/cost_mean"] = self.evaluate(val)
             self.history.append(row)
-            bar.update(1)
+            if not last and self.plateau:  # this row was validated, and it was the last check allowed
+                last = True
+                log.info("RLC: validation cost has not improved in %d checks; stopping after %d iterations",
+                         c["plateau_checks"], len(self.history))
+            bar.update(row["env_steps"] - bar.n if by_steps else 1)
             bar.set_postfix(cost=f"{row['train/cost_mean']:.1f}", val=f"{row.get('val/cost_mean', float('nan')):.1f}")
             now = score([row], val is not None)
             improved = now < best
@@ -238,6 +230,18 @@ class RLC(PolicyLearner):
         self._best_state = best_state
         if best_state is not None:
             self._module.set_state(best_state)
+
+    @property
+    def plateau(self) -> bool:
+        """Whether the validation curve so far has plateaued (``trainer.plateau_checks``, ``plateau_tol``)."""
+        return plateaued(self.history, self.cfg["plateau_checks"], float(self.cfg["plateau_tol"]))
+
+    @property
+    def train_summary(self) -> dict[str, float]:
+        """Throughput and time to the tested (best-validated) policy, and whether a plateau ended training."""
+        if not self.history:
+            return {}
+        return curve_summary(self.history) | {"train/stopped_on_plateau": float(self.plateau)}
 
     def close(self) -> None:
         """Stop the RLlib algorithm (its env-runner actors); the trained policy stays usable."""
