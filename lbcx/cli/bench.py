@@ -38,10 +38,12 @@ MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   as many threads as the machine has cores: wall time of each command, training seconds per epoch
   of each run, and the grid's wall time over the run's alone (target: <= 1.25), interleaved
   ``--repeats`` times.
-* ``rlc``: environment steps per second, then PPO on TOU K=3 with the test error
-  after 15, 30 and 60 minutes of training (target: within 10% of OPT by 3,600 s) of
-  the policy best on the validation days, which is what ``run.py`` tests; ``--seeds N``
-  trains N seeds one after the other and adds the mean and 95% interval at the last milestone.
+* ``rlc``: env steps per second of one environment alone, of the trainer's batch of days alone, of
+  RLlib's sampling and of PPO end to end (target: >= 5,000), interleaved; then PPO on TOU K=3 with
+  the trainer's defaults (budget, plateau stop), tested once on August with the policy best on the
+  validation days, which is what ``run.py`` tests (target: within 10% of OPT in <= 900 s), with
+  the seconds until the validation cost came within 10% of OPT's; ``--seeds N`` trains N seeds one
+  after the other and adds the mean and 95% interval.
   ``--first-seed S`` starts the seeds of all three learner sections at S.
 """
 
@@ -413,57 +415,103 @@ def _baselines(building: Any, test: Any, K: int) -> dict[str, float]:
     return _BASELINES[key]
 
 
-#: The RLC benchmark's PPO settings: lr 3e-4 (its choice: docs/decisions.md) with
-#: the trainer's other defaults (1 env runner x 8 environments, grad_clip 0.5, free_log_std).
-RLC_BENCH = ("trainer.lr=3e-4",)
+def rlc_throughput(rlc: Any, train: Any, iterations: int = 3) -> list[dict[str, Any]]:
+    """Env steps per second, interleaved in one process: one environment alone, the batch of days the
+    trainer samples alone (random actions), RLlib's sampling (policy forward and episode bookkeeping
+    included) and PPO end to end (sampling and learning), each over the same training days."""
+    from lbcx.envs import SmallOfficeEnv, SmallOfficeVecEnv
+
+    n_envs = int(rlc.cfg["num_envs_per_env_runner"])
+    rng = np.random.default_rng(0)
+
+    def env_sps(env: Any, n: int, steps: int = 2880) -> float:
+        env.reset(seed=0)
+        shape = (n, 6) if n > 1 else (6,)
+        tic, done = time.perf_counter(), 0
+        while done < steps:
+            out = env.step(rng.uniform(-1, 1, shape).astype(np.float32))
+            done += n
+            if n == 1 and out[2]:
+                env.reset()
+        return done / (time.perf_counter() - tic)
+
+    single = SmallOfficeEnv(lookahead=rlc.lookahead, scenario=train, building=rlc.building)
+    vec = SmallOfficeVecEnv(n_envs, lookahead=rlc.lookahead, scenario=train, building=rlc.building)
+    rlc._ray()
+    algo = rlc.algorithm_config(train).build_algo()
+    runner = algo.env_runner_group.local_env_runner if not rlc.cfg["num_env_runners"] else None
+    names = ("one environment alone", f"{n_envs} days as one batch, alone", "RLlib sampling (policy and episodes)",
+             "PPO end to end (sampling + learning)")
+    rows: dict[str, list[float]] = {name: [] for name in names}
+    try:
+        done = algo.train()["num_env_steps_sampled_lifetime"]  # the first iteration warms up
+        for _ in range(iterations):
+            rows["one environment alone"].append(env_sps(single, 1))
+            rows[f"{n_envs} days as one batch, alone"].append(env_sps(vec, n_envs, 288 * n_envs))
+            steps = 0  # sampled here by hand: RLlib's lifetime count includes them
+            if runner is not None:
+                tic = time.perf_counter()
+                steps = sum(len(e) for e in runner.sample(num_timesteps=int(rlc.cfg["train_batch_size"])))
+                rows["RLlib sampling (policy and episodes)"].append(steps / (time.perf_counter() - tic))
+            tic = time.perf_counter()
+            before, done = done, algo.train()["num_env_steps_sampled_lifetime"]
+            rows["PPO end to end (sampling + learning)"].append((done - before - steps) / (time.perf_counter() - tic))
+    finally:
+        algo.stop()
+    layout = f"{rlc.cfg['num_env_runners']} runners x {n_envs} envs, {rlc.hidden_layers}"
+    return [{"bench": "RLC env steps/s", "variant": f"{name} ({layout})", "env_steps_per_s": round(float(np.median(v))),
+             "range": f"{min(v):.0f}-{max(v):.0f}", "target_env_steps_per_s": 5000.0}
+            for name, v in rows.items() if v]
 
 
-def bench_rlc(minutes: list[float], program: str = "tou", K: int = 3, overrides: tuple[str, ...] = (),
+def bench_rlc(program: str = "tou", K: int = 3, overrides: tuple[str, ...] = (),
               seeds: Sequence[int] = (0,)) -> list[dict[str, Any]]:
-    """RLC on TOU K=3: environment steps per second, then PPO with the test error at wall-clock milestones.
+    """RLC on TOU K=3: env steps per second (:func:`rlc_throughput`), then PPO with the trainer's defaults
+    (its budget and plateau stop), the policy best on the validation days tested once on August.
 
-    ``overrides``: config overrides after the bench's own (e.g. ``trainer.grad_clip=0.5``), to
-    time a trainer variant exactly as the default is timed.  One training run per seed of
-    ``seeds``, one after the other; then the mean and 95% interval at the last milestone.
+    ``overrides``: config overrides after the defaults (e.g. ``trainer.lr=1e-4``), to time a trainer
+    variant exactly as the default is timed.  One training per seed, one after the other; then the
+    mean and 95% interval over seeds.  Per seed: training seconds, env steps, the seconds until the
+    validation cost first came within 10% of OPT's on the validation days, and to the tested policy.
     """
-    from lbcx.envs import SmallOfficeEnv
 
     def experiment(seed: int) -> Any:
-        return _learner("rlc", program, K, seed, "trainer.iterations=null", *RLC_BENCH, *overrides)
+        return _learner("rlc", program, K, seed, *overrides)
 
     exp = experiment(seeds[0])
     train, val, test = (exp.scenario(s) for s in ("train", "val", "test"))
-    env = SmallOfficeEnv(lookahead=K, scenario=train, building=exp.building)
-    env.reset(seed=0)
-    rng, n, tic = np.random.default_rng(0), 0, time.perf_counter()
-    while n < 2880:
-        _, _, done, _, _ = env.step(rng.uniform(-1, 1, 6).astype(np.float32))
-        n += 1
-        if done:
-            env.reset()
-    env_sps = n / (time.perf_counter() - tic)
-    opt_cost = simulate(OPT(exp.building, progress=False), test, exp.building, workers=2).daily_cost.mean()
-    rows, last_rows = [], []
+    rows = rlc_throughput(exp.controller(), train)
+    print(pd.DataFrame(rows).to_string(index=False), flush=True)
+    opt_cost, opt_val = (simulate(OPT(exp.building, progress=False), sc, exp.building, workers=2).daily_cost.mean()
+                         for sc in (test, val))
+    trained = []
     for seed in seeds:
         rlc = experiment(seed).controller()
-        for m in sorted(minutes):
-            rlc.cfg["wall_s"] = 60.0 * m  # cumulative: a second fit() continues to the larger budget
-            # As run.py trains: validation on the validation days every val_every iterations and at the
-            # last, the best-validated policy kept and tested on the test days.
+        try:
             rlc.fit(train, None, val=val)
-            last = rlc.history[-1]
-            tested = simulate(rlc, test, exp.building, K).daily_cost.mean()
-            variant = ", ".join([f"K={K}, {m:g} min, seed {seed}", *overrides])
-            rows.append({"bench": f"RLC {program}", "variant": variant, "train_s": round(last["wall_s"], 0),
-                         "iterations": len(rlc.history), "env_steps": int(last["env_steps"]),
-                         "ppo_env_steps_per_s": round(last["env_steps"] / last["wall_s"]),
-                         "env_steps_per_s": round(env_sps), "rel_error_vs_opt": round(float(tested / opt_cost - 1), 4),
-                         "best_val_cost": round(float(score(rlc.history, by_val=True)), 2),
-                         "target_rel_error": 0.10, "paper_rel_error": 0.101, "paper_train_s": 14400.0})
-            print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
-        rlc.close()
-        last_rows.append(rows[-1])
-    return rows + over_seeds(last_rows, ("rel_error_vs_opt", "train_s"))
+            summary = rlc.train_summary
+        finally:
+            rlc.close()
+        tested = simulate(rlc, test, exp.building, K).daily_cost.mean()
+        curve = pd.DataFrame(rlc.history)
+        print(f"RLC learning curve, seed {seed}:")
+        print(curve[[c for c in ("iteration", "env_steps", "wall_s", "train/cost_mean", "val/cost_mean") if c in curve]]
+              .dropna().to_string(index=False), flush=True)
+        hit = curve[(curve.get("val/cost_mean", pd.Series(dtype=float)) - opt_val) / opt_val <= 0.10]
+        last = rlc.history[-1]
+        trained.append({"bench": f"RLC {program}", "variant": ", ".join([f"K={K}, seed {seed}", *overrides]),
+                        "train_s": round(last["wall_s"], 0), "iterations": len(rlc.history),
+                        "env_steps": int(last["env_steps"]),
+                        "ppo_env_steps_per_s": round(summary["train/env_steps_per_s"]),
+                        "stopped_on_plateau": bool(summary["train/stopped_on_plateau"]),
+                        "s_to_best_val": round(summary["train/time_to_best_s"], 0),
+                        "s_to_within_10pct_val": round(float(hit["wall_s"].iloc[0]), 0) if len(hit) else float("nan"),
+                        "best_val_vs_opt": round(float(score(rlc.history, by_val=True) / opt_val - 1), 4),
+                        "rel_error_vs_opt": round(float(tested / opt_cost - 1), 4),
+                        "target_rel_error": 0.10, "target_train_s": 900.0,
+                        "paper_rel_error": 0.101, "paper_train_s": 14400.0})
+        print(pd.DataFrame(trained[-1:]).to_string(index=False), flush=True)
+    return rows + trained + over_seeds(trained, ("rel_error_vs_opt", "train_s"))
 
 
 def reference_s(repeats: int = 3) -> float:
@@ -516,8 +564,6 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--first-seed", type=int, default=0,
                         help="the seeds are first-seed, first-seed + 1, ... (to add seeds to an earlier table)")
     parser.add_argument("--parallel-epochs", type=int, default=6, help="parallel section: DPC epochs per run")
-    parser.add_argument("--rlc-minutes", nargs="*", type=float, default=[15, 30, 60],
-                        help="RLC wall-clock training milestones (minutes)")
     parser.add_argument("--rlc-override", nargs="*", default=[],
                         help="config overrides for the RLC run, e.g. trainer.grad_clip=0.5")
     args = parser.parse_args(argv)
@@ -548,7 +594,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
         rows += bench_mpccl(args.mpccl_lookaheads, epochs=args.mpccl_epochs, seeds=seeds,
                             overrides=tuple(args.mpccl_override))
     if "rlc" in sections:
-        rows += bench_rlc(args.rlc_minutes, overrides=tuple(args.rlc_override), seeds=seeds)
+        rows += bench_rlc(overrides=tuple(args.rlc_override), seeds=seeds)
     rows.append({"bench": "machine", "variant": "reference workload, after",
                  "reference_s": round(reference_s(), 3)})
     table = pd.DataFrame(rows)
