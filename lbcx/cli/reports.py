@@ -21,8 +21,8 @@ tables show none), and writes to ``--out``:
 * ``paper_claims.{md,csv}``: the paper's findings, each reproduced, not
   reproduced or lacking runs here, with its evidence;
 * ``fig13_cost_vs_online_time.png``: mean cost against online time per day, TOU;
-* ``fig5_6_learning_curves.png``: DPC, RLC and MPC-CL training cost against
-  episodes and against wall time, log axes, mean and band over lookaheads;
+* ``fig5_6_learning_curves.png``: DPC, RLC and MPC-CL validation cost against
+  training days seen and against wall time, log axes, one line per run;
 * ``fig9_11_hottest_<program>_<controller>.png``: the hottest test day, OPT beside
   the best controller (Figures 9-11);
 * ``fig12_pc_daily_cost.png``: PC daily cost of each controller with the daily
@@ -181,29 +181,32 @@ def _fig_cost_vs_time(rel: pd.DataFrame):
 
 
 def _fig_learning_curves(runs: pd.DataFrame):
-    """Figures 5-6: learning curves of the learners vs episodes and vs wall time."""
+    """Figures 5-6: each learner run's validation cost (what chooses its tested checkpoint) against the
+    training days it has seen (samples: RLC's env steps / 288) and against its wall time, one line a run."""
     import matplotlib.pyplot as plt
     import seaborn as sns
 
     client = mlflow.MlflowClient()
     curves = []
     for _, r in runs[runs["controller"].isin(LEARNERS)].iterrows():
-        cost = client.get_metric_history(r["run_id"], "train/cost_mean")
+        cost = client.get_metric_history(r["run_id"], "val/cost_mean")
         wall = {m.step: m.value for m in client.get_metric_history(r["run_id"], "train/wall_s")}
-        curves += [{"controller": r["controller"], "program": r["program"], "lookahead": r["lookahead"],
-                    "episodes": m.step, "wall_s": wall.get(m.step, np.nan), "cost": m.value} for m in cost]
+        curves += [{"controller": r["controller"], "program": r["program"], "run": r["run_id"],
+                    "training days seen": m.step, "wall s": wall.get(m.step, np.nan), "cost": m.value}
+                   for m in sorted(cost, key=lambda m: m.step)]
     if not curves:
         return None
     c = pd.DataFrame(curves)
     fig, axes = plt.subplots(2, len(PROGRAMS), figsize=(14, 7))
     for j, prog in enumerate(PROGRAMS):
         d = c[c["program"] == prog]
-        for i, x in enumerate(("episodes", "wall_s")):
+        for i, x in enumerate(("training days seen", "wall s")):
             ax = axes[i, j]
             if len(d):
-                sns.lineplot(data=d, x=x, y="cost", hue="controller", errorbar=("pi", 100), marker="o", ax=ax)
+                sns.lineplot(data=d, x=x, y="cost", hue="controller", units="run", estimator=None, sort=False,
+                             marker=".", linewidth=1, ax=ax)
                 ax.set(xscale="log", yscale="log")
-            ax.set(title=f"{prog.upper()}: training cost vs {x}", xlabel=x, ylabel="mean daily cost")
+            ax.set(title=f"{prog.upper()}: validation cost vs {x}", xlabel=x, ylabel="mean daily cost, validation days")
     return fig
 
 
@@ -267,7 +270,8 @@ CONTEXT = {
                                        "controllers that do not use K (OPT at 0, RBC) as horizontal levels.",
     "fig8_best_of_kind.png": "Figure 8: the best of each kind per program.",
     "fig13_cost_vs_online_time.png": "Figure 13: mean daily cost against online time per day, TOU.",
-    "fig5_6_learning_curves.png": "Figures 5-6: training cost vs episodes (top) and wall time (bottom).",
+    "fig5_6_learning_curves.png": "Figures 5-6: each learner run's validation cost vs training days seen (top) and "
+                                  "wall time (bottom).",
     "fig12_pc_daily_cost.png": "Figure 12: PC daily cost of each controller against the day's mean outdoor "
                                "temperature.",
 }
