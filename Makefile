@@ -3,7 +3,7 @@ PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: install test test-quick lint bench rbc-search tables figures report clean
+.PHONY: install test test-quick lint bench rbc-search tables figures report identify clean
 
 install: $(BIN)/python
 	$(BIN)/pip install --quiet --upgrade pip
@@ -43,6 +43,12 @@ figures:
 
 report:
 	$(BIN)/python -m lbcx.cli.reports report --store $(STORE) --out $(OUT)
+
+# Identify the building's ROM from operating data: DATA=<run id in STORE, or a CSV/parquet trajectory table>,
+# into MODEL=runs/identified.yaml (and its figure); then `python run.py building.model=$(MODEL)`.
+MODEL ?= runs/identified.yaml
+identify:
+	MLFLOW_TRACKING_URI=$(STORE) $(BIN)/python -m lbcx.cli.identify $(DATA) --out $(MODEL)
 
 clean:
 	rm -rf .pytest_cache .ruff_cache

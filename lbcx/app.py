@@ -70,7 +70,7 @@ def validate(cfg: DictConfig) -> None:
         schema.check_target_keys(cfg.program, "program"),
         schema.check_target_keys(cfg.forecast, "forecast"),
         schema.check_target_keys(cfg.plant, "plant"),
-        schema.unknown_keys([str(k) for k in cfg.building], ["params", "gains"], "building"),
+        schema.unknown_keys([str(k) for k in cfg.building], ["params", "gains", "model"], "building"),
         schema.unknown_keys(list(cfg.building.params), list(Building.__dataclass_fields__), "building.params"),
         schema.check_target_keys(OmegaConf.create({"_target_": "lbcx.data.GainsModel", **cfg.building.gains}),
                                  "building.gains"),
@@ -78,6 +78,10 @@ def validate(cfg: DictConfig) -> None:
     ]
     if (msg := next((p for p in problems if p), None)) is not None:
         raise ConfigError(msg)
+    model = cfg.building.get("model")
+    if model is not None and not Path(str(model)).expanduser().is_file():
+        raise ConfigError(f"building.model={model}: file not found (a model file from python -m lbcx.cli.identify, "
+                          "or null for the published model)")
     _check_values(cfg)
 
 
@@ -256,7 +260,7 @@ def _site(cfg: DictConfig, data: DictConfig) -> Inputs:
     """The published files and one site's weather and gains (``data`` or ``test_data``)."""
     gains = GainsModel(**OmegaConf.to_container(cfg.building.gains, resolve=True), tmy_file=data.tmy_file)
     params = OmegaConf.to_container(cfg.building.params, resolve=True)
-    return load_inputs(gains, data.exogenous_csv, params, data.dir)
+    return load_inputs(gains, data.exogenous_csv, params, data.dir, model_file=cfg.building.get("model"))
 
 
 def evaluate(exp: Experiment, controller: Any, scenario: Scenario) -> tuple[Rollout, pd.DataFrame]:

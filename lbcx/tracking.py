@@ -87,12 +87,22 @@ def _is_file(v: str) -> bool:
         return False
 
 
+def building_part(building: Mapping[str, Any]) -> dict[str, Any]:
+    """The building config as hashed: ``model`` (a model file in place of the published one) by its
+    contents, and left out when unset, so runs on the published model keep the keys they had."""
+    out = dict(building)
+    model = out.pop("model", None)
+    if model is not None:
+        out["model"] = file_digest(str(Path(str(model)).expanduser()))
+    return out
+
+
 def baseline_key(cfg: DictConfig, exogenous_sha256: str, test_days: list[pd.Timestamp]) -> str:
     """Hash of what OPT's test cost depends on: program, building and plant, data (the exogenous
     file's contents) and test days."""
     parts = {
         "program": OmegaConf.to_container(cfg.program, resolve=True),
-        "building": OmegaConf.to_container(cfg.building, resolve=True),
+        "building": building_part(OmegaConf.to_container(cfg.building, resolve=True)),
         "plant": OmegaConf.to_container(cfg.plant, resolve=True),
         "exogenous": exogenous_sha256[:16],
         "days": [d.strftime("%Y-%m-%d") for d in test_days],
@@ -112,6 +122,8 @@ def config_hash(full: dict[str, Any], inputs: dict[str, str] | None = None) -> s
     if inputs:
         parts["inputs"] = inputs
     parts["data"] = {k: v for k, v in dict(parts.get("data", {})).items() if k != "dir"}
+    if "building" in parts:
+        parts["building"] = building_part(parts["building"])
     trainer = dict(parts.get("trainer") or {})
     trainer.pop("resume_from", None)  # a resumed run computes what the interrupted one would have
     parts["trainer"] = trainer

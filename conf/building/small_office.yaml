@@ -1,6 +1,9 @@
 # The five-zone DOE reference small office.
 # ROM (A, B, C, mean_output, neighbours, COP, fan coefficients) comes from the
 # published models.p; the values below are the paper's Table 1 and section 5.1.
+# A YAML or JSON model file with the same keys (what `python -m lbcx.cli.identify` writes) in
+# place of models.p; null: the published model.
+model: null
 params:
   # Action box [m_1..m_5 (kg/s), T_supply (C)], paper Table 1.
   u_min: [0.22, 0.22, 0.22, 0.22, 0.32, 10.0]

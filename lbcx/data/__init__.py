@@ -46,6 +46,7 @@ def load_inputs(
     building_overrides: Mapping[str, Any] | None = None,
     data_dir: str | os.PathLike | None = None,
     period: tuple[str, str] = ("2020-06-30", "2020-09-01"),
+    model_file: str | os.PathLike | None = None,
 ) -> Inputs:
     """Load the building, prices, band and exogenous inputs.
 
@@ -55,7 +56,7 @@ def load_inputs(
     ``period`` starts a day before the price file, so that the first training
     day has a previous day (``forecast=persistence``).
     """
-    model = load_model(fetch("models.p", data_dir))
+    model = load_model(Path(model_file).expanduser() if model_file else fetch("models.p", data_dir))
     building = Building.from_model(model, **dict(building_overrides or {}))
     prices = load_prices(fetch("real_time_price.csv", data_dir))
     lo, hi = load_comfort_band(fetch("comfort-band.csv", data_dir))

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pooch
+import yaml
 
 UPSTREAM_COMMIT = "93e5aad72c91d75f445e303264651b49caec058a"
 BASE_URL = f"https://raw.githubusercontent.com/NREL/learning-building-control/{UPSTREAM_COMMIT}/lbc/data/"
@@ -159,9 +160,17 @@ _MODEL_SHAPES = {
 
 
 def load_model(path: str | os.PathLike) -> dict:
-    """Load and validate the ROM dict of ``models.p``."""
+    """Load and validate the ROM dict of ``models.p``, or of a YAML/JSON model file with the same keys
+    (:mod:`lbcx.identify.model_file`, what identification writes)."""
     path = Path(path)
-    model = safe_unpickle(path)
+    if path.suffix.lower() in (".yaml", ".yml", ".json"):
+        if not path.is_file():
+            raise DataError(f"building.model={path}: file not found")
+        model = yaml.safe_load(path.read_text())  # JSON is YAML
+        if not isinstance(model, dict):
+            raise DataError(f"{path}: expected a mapping of model keys, got {type(model).__name__}")
+    else:
+        model = safe_unpickle(path)
     if not isinstance(model, dict):
         raise DataError(f"{path}: expected a dict of arrays, got {type(model).__name__}")
     for key, shape in _MODEL_SHAPES.items():

@@ -1,0 +1,125 @@
+"""System identification: exact recovery from noise-free data, the model file, bad tables, the CLI."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from lbcx.controllers.constant import Constant
+from lbcx.data.fetch import DataError, load_model
+from lbcx.identify import identify, load_trajectories
+from lbcx.identify.data import from_frame
+from lbcx.identify.fit import coefficients
+from lbcx.identify.model_file import save_model
+from lbcx.plant import Perturbed
+from lbcx.simulate import simulate
+
+
+class RandomFlows(Constant):
+    """Uniform random actions in the box (seeded): every regressor of the step is excited."""
+
+    def act(self, obs):
+        rng = np.random.default_rng(obs.t)
+        return rng.uniform(self.building.lb, self.building.ub, size=(obs.x.shape[0], 6))
+
+
+def table(plant, scenario) -> pd.DataFrame:
+    return simulate(RandomFlows(plant), scenario, plant).trajectories()
+
+
+@pytest.mark.parametrize("method", ["output_error", "one_step"])
+@pytest.mark.parametrize("perturbed", [False, True])
+def test_noise_free_data_give_the_plants_coefficients_back(short_tou, building, method, perturbed):
+    plant = Perturbed(dynamics=0.2, gains=0.3, seed=3).building(building) if perturbed else building
+    traj = from_frame(table(plant, short_tou), "sim")
+    assert traj.T.shape == (2, 48, 5) and traj.days == ("2020-08-03", "2020-08-04")
+    fit = identify(traj, building, method)  # the nominal model gives C, mean_output, neighbours
+    np.testing.assert_allclose(coefficients(fit.building), coefficients(plant), rtol=1e-6)
+    assert max(fit.stats["train_open_loop_rmse_k"]) < 1e-6 and fit.stderr.shape == (5, 5)
+
+
+def test_a_wrong_neighbour_cannot_be_fitted_away(short_tou, building):
+    """The neighbour regressor matters: with zone 1's neighbour wrong the fit no longer reproduces the data."""
+    from dataclasses import replace
+
+    traj = from_frame(table(building, short_tou), "sim")
+    wrong = replace(building, neighbor=(2, *building.neighbor[1:]) if building.neighbor[0] != 2
+                    else (3, *building.neighbor[1:]))
+    assert max(identify(traj, wrong, "one_step").stats["train_open_loop_rmse_k"]) > 1e-3
+
+
+def test_model_file_round_trips_and_runs_in_place_of_the_published_model(short_tou, building, tmp_path):
+    from lbcx.app import build, compose_config
+    from lbcx.building.physics import Building
+
+    plant = Perturbed(dynamics=0.2, gains=0.3, seed=3).building(building)
+    path = save_model(tmp_path / "m.yaml", plant, {"source": "test", "stderr": {"A": np.zeros(5)}})
+    text = path.read_text()
+    assert text.startswith("# A five-zone ROM") and "identified:" in text and "source: test" in text
+    assert Building.from_model(load_model(path)) == Building.from_model(load_model(path), T_init=plant.T_init)
+    exp = build(compose_config([f"building.model={path}", "progress=false"]))
+    np.testing.assert_array_equal(coefficients(exp.building), coefficients(plant))
+    assert exp.building.C == building.C and exp.building.u_min == building.u_min
+    with pytest.raises(ValueError, match=r"building\.model=.*nope\.yaml: file not found"):
+        from lbcx.app import validate
+
+        validate(compose_config([f"building.model={tmp_path}/nope.yaml"]))
+
+
+def test_unset_model_keeps_the_config_hash():
+    from lbcx import tracking
+
+    full = {"building": {"params": {"comfort_penalty": 10.0}, "model": None}, "controller": {"name": "rbc"}}
+    before = {"building": {"params": {"comfort_penalty": 10.0}}, "controller": {"name": "rbc"}}
+    assert tracking.config_hash(full) == tracking.config_hash(before)
+
+
+def test_bad_tables_get_one_error_naming_file_and_column(short_tou, building, tmp_path):
+    df = table(building, short_tou)
+    cases = {
+        "no T_3": (df.drop(columns="T_3"), r"column 'T_3' missing"),
+        "in F": (df.assign(T_oa=df["T_oa"] * 1.8 + 32), r"column 'T_oa' is .* outside -60\.\.60: expected C"),
+        "in W": (df.assign(m_2=df["m_2"] * 1000), r"column 'm_2' is .* outside 0\.\.20: expected kg/s"),
+        "gap": (df.drop(index=10), r"day 2020-08-03 has a gap in its 5-minute steps at 2020-08-03 10:55:00"),
+        "short day": (df.drop(index=47), r"day 2020-08-03 has 47 steps where another has 48"),
+        "order": (df.iloc[::-1], r"rows not in time order"),
+        "blank": (df.assign(T_1=df["T_1"].where(df.index != 5)), r"column 'T_1' has missing or non-numeric"),
+    }
+    for name, (bad, pattern) in cases.items():
+        path = tmp_path / f"{name.replace(' ', '_')}.csv"
+        bad.to_csv(path, index=False)
+        with pytest.raises(DataError, match=rf"{path}: {pattern}"):
+            load_trajectories(path)
+    with pytest.raises(DataError, match=r"no column 'timestamp'"):
+        from_frame(df.drop(columns=["date", "time"]), "x")
+
+
+def test_cli_writes_the_model_file_the_figure_and_the_held_out_rmse(short_tou, building, tmp_path, capsys):
+    from lbcx.building.physics import Building
+    from lbcx.cli import identify as cli
+
+    days = simulate(RandomFlows(building), short_tou, building).trajectories()
+    stamps = pd.to_datetime(days["date"] + " " + days["time"])
+    csv = tmp_path / "bms.csv"
+    days.drop(columns=["date", "step", "time"]).assign(timestamp=stamps).to_csv(csv, index=False)
+    out = cli.main([str(csv), "--out", str(tmp_path / "id.yaml"), "--held-out-days", "1"])
+    assert (tmp_path / "id.yaml").is_file() and (tmp_path / "id.png").stat().st_size > 0
+    assert (out["held_out_24h_open_loop_rmse_k"] < 1e-6).all() and (out["prior_24h_open_loop_rmse_k"] < 1e-6).all()
+    printed = capsys.readouterr().out
+    assert "identified from 1 days" in printed and "building.model=" in printed
+    b = Building.from_model(load_model(tmp_path / "id.yaml"))
+    np.testing.assert_allclose(coefficients(b), coefficients(building), rtol=1e-6)
+    with pytest.raises(SystemExit):
+        cli.main([str(csv), "--held-out-days", "2"])
+
+
+def test_an_edited_model_file_with_a_wrong_shape_names_the_key(building, tmp_path):
+    import yaml
+
+    path = save_model(tmp_path / "m.yaml", building)
+    doc = yaml.safe_load(path.read_text())
+    doc["B"] = doc["B"][:3]
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(DataError, match=r"m\.yaml: key 'B' has shape \(3, 5\), expected \(4, 5\)"):
+        load_model(path)
