@@ -9,6 +9,7 @@ defaults:
   - controller: rbc
   - forecast: perfect
   - plant: nominal
+  - model: exact
   # Multirun (-m) jobs run in parallel processes (conf/hydra/launcher/local.yaml: joblib,
   # hydra.launcher.n_jobs sets how many); hydra/launcher=ray runs them as tasks on a Ray cluster.
   - override hydra/launcher: local

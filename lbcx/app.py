@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 from hydra import compose, initialize_config_dir
 from hydra.utils import get_object, instantiate
@@ -37,6 +38,7 @@ from lbcx.building.physics import N_ACTIONS, Building
 from lbcx.data import GainsModel, Inputs, load_inputs, select_days
 from lbcx.data.series import STEPS_PER_DAY
 from lbcx.forecast import PERFECT, Forecast
+from lbcx.identify import Fit, Trajectories, save_model
 from lbcx.metrics import daily_kpis, solver_metrics
 from lbcx.plant import EXACT, Sensors
 from lbcx.plots import fig_hottest_day, headless, save
@@ -70,6 +72,7 @@ def validate(cfg: DictConfig) -> None:
         schema.check_target_keys(cfg.program, "program"),
         schema.check_target_keys(cfg.forecast, "forecast"),
         schema.check_target_keys(cfg.plant, "plant"),
+        schema.check_target_keys(cfg.model, "model"),
         schema.unknown_keys([str(k) for k in cfg.building], ["params", "gains", "model"], "building"),
         schema.unknown_keys(list(cfg.building.params), list(Building.__dataclass_fields__), "building.params"),
         schema.check_target_keys(OmegaConf.create({"_target_": "lbcx.data.GainsModel", **cfg.building.gains}),
@@ -95,7 +98,7 @@ def _check_shape(cfg: DictConfig) -> None:
                           f"command line, e.g. {missing[0]}=...")
     if "_target_" not in cfg.controller:
         raise ConfigError("controller: missing _target_ (pick one of conf/controller/*.yaml)")
-    for group in ("program", "forecast", "plant"):
+    for group in ("program", "forecast", "plant", "model"):
         if "_target_" not in cfg[group]:
             raise ConfigError(f"{group}: missing _target_ (pick one of conf/{group}/*.yaml)")
     k = cfg.lookahead
@@ -172,6 +175,8 @@ class Experiment:
     test_inputs: Inputs | None = None
     #: What controllers read of the zone temperatures on the test days (the plant's sensors).
     sensors: Sensors = EXACT
+    #: The model identified from the building's operation (``model=identified``); None: the published one.
+    identified: Fit | None = None
 
     @property
     def test_site(self) -> Inputs:
@@ -181,12 +186,12 @@ class Experiment:
     @property
     def building(self) -> Building:
         """The model the controllers plan and train with."""
-        return self.inputs.building
+        return self.inputs.building if self.identified is None else self.identified.building
 
     @property
     def simulated(self) -> Building:
         """The building the closed loop steps."""
-        return self.building if self.plant is None else self.plant
+        return self.inputs.building if self.plant is None else self.plant
 
     def scenario(self, split: str) -> Scenario:
         """The days of ``split``; learners' days (train, val) on perfect forecasts unless
@@ -249,11 +254,31 @@ def build(cfg: DictConfig) -> Experiment:
             for split in ("train", "val", "test")}
     _disjoint(days)
     try:
-        forecast, plant = instantiate(cfg.forecast), instantiate(cfg.plant)
+        forecast, plant, source = instantiate(cfg.forecast), instantiate(cfg.plant), instantiate(cfg.model)
     except Exception as err:  # hydra wraps the models' own ValueError
         raise ConfigError(str(err.__cause__ or err)) from err
-    return Experiment(cfg, inputs, program, days, forecast, plant.building(inputs.building), test_inputs,
-                      plant.sensors)
+    exp = Experiment(cfg, inputs, program, days, forecast, plant.building(inputs.building), test_inputs,
+                     plant.sensors)
+    if source.operator is None:
+        return exp
+    return replace(exp, identified=source.fit(inputs.building, operate(exp, source.operator, source.days)))
+
+
+def operate(exp: Experiment, operator: str, n_days: int | None) -> Trajectories:
+    """Commissioning data: the building under ``conf/controller/<operator>.yaml`` (on the published model)
+    on its first ``n_days`` training days of the plant, the zone temperatures as its sensors read them."""
+    node = OmegaConf.load(CONF_DIR / "controller" / f"{operator}.yaml")
+    node.pop("defaults", None)
+    root = OmegaConf.create({"program": OmegaConf.to_container(exp.cfg.program, resolve=True),
+                             "trainer": {"name": "none"}, "progress": False, "seed": exp.cfg.seed,
+                             "lookahead": exp.cfg.lookahead, "operator": node})
+    controller = instantiate(root.operator, _partial_=True, _convert_="all")(building=exp.inputs.building)
+    days = exp.days["train"][:n_days]
+    sc = make_scenario(exp.inputs, exp.program, days, exp.cfg.days.start_step, exp.cfg.days.n_steps)
+    r = simulate(controller, sc, exp.simulated, exp.cfg.lookahead)
+    T = np.stack([exp.sensors.read(r.T[:, t], sc.days, sc.first_step + t) for t in range(sc.n_steps)], axis=1)
+    return Trajectories(tuple(d.strftime("%Y-%m-%d") for d in sc.days), T, r.u, sc.w[:, : sc.n_steps],
+                        f"{operator} on {len(days)} training days")
 
 
 def _site(cfg: DictConfig, data: DictConfig) -> Inputs:
@@ -480,7 +505,20 @@ def make_run(exp: Experiment, job: Job, ref: float | None) -> dict[str, Any]:
         rel = (means["cost"] - ref) / ref if ref else float("nan")
         daily["rel_error_vs_opt"] = rel
         log_results(job, controller, rollout, daily, means, rel, trained)
+        if exp.identified is not None:
+            log_identified(exp.identified)
     return summary(run_id, exp.cfg, job.name, rel, means)
+
+
+def log_identified(fit: Fit) -> None:
+    """The identified model (``identified_model.yaml``, with its standard errors) and its fit's RMSE."""
+    rmse = fit.stats["train_open_loop_rmse_k"]
+    tracking.log_metrics({"model/train_open_loop_rmse_k_max": max(rmse), "model/identify_s": fit.seconds,
+                          "model/days": float(len(fit.train_days))})
+    with tempfile.TemporaryDirectory() as tmp:
+        about = {"method": fit.method, "train_days": list(fit.train_days), "stderr": fit.stderr, "rmse_k": fit.stats}
+        save_model(Path(tmp) / "identified_model.yaml", fit.building, about)
+        tracking.log_folder(Path(tmp))
 
 
 def fit(exp: Experiment, controller: Any) -> dict[str, float]:

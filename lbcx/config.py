@@ -85,6 +85,9 @@ class LbcxConfig:
     forecast_in_training: bool = True
     #: The building the simulator runs (``conf/plant``, :mod:`lbcx.plant`); controllers keep the model.
     plant: Any = MISSING
+    #: Where the controllers' model comes from (``conf/model``, :mod:`lbcx.identify.protocol`): the
+    #: published one (``exact``) or identified from the building's own operation (``identified``).
+    model: Any = MISSING
     #: The robustness condition this run belongs to (``+condition=...``, ``conf/condition``; tag ``condition``).
     condition: str = "perfect"
     data: DataConf = field(default_factory=DataConf)

@@ -124,6 +124,8 @@ def config_hash(full: dict[str, Any], inputs: dict[str, str] | None = None) -> s
     parts["data"] = {k: v for k, v in dict(parts.get("data", {})).items() if k != "dir"}
     if "building" in parts:
         parts["building"] = building_part(parts["building"])
+    if dict(parts.get("model") or {}).get("name") == "exact":  # the published model: keys as before the group
+        parts.pop("model")
     trainer = dict(parts.get("trainer") or {})
     trainer.pop("resume_from", None)  # a resumed run computes what the interrupted one would have
     parts["trainer"] = trainer
@@ -141,9 +143,11 @@ NOT_TRAINING = ("plant", "test_data", "condition", "baseline", "grid", "seeds", 
 
 def training_key(full: dict[str, Any], inputs: dict[str, str]) -> str:
     """Hash of what a learner's training and its choice of checkpoint depend on (tag ``training_key``):
-    the run's :func:`config_hash` without what only its test depends on -- the plant, the test site and
-    days, the condition, and the forecast unless ``forecast_in_training`` -- or nothing it computes."""
-    parts = {k: v for k, v in full.items() if k not in NOT_TRAINING}
+    the run's :func:`config_hash` without what only its test depends on -- the plant (unless the model is
+    identified from the plant's own operation), the test site and days, the condition, and the forecast
+    unless ``forecast_in_training`` -- or nothing it computes."""
+    from_plant = dict(full.get("model") or {}).get("name", "exact") != "exact"
+    parts = {k: v for k, v in full.items() if k not in NOT_TRAINING or (k == "plant" and from_plant)}
     parts["days"] = {k: v for k, v in dict(parts.get("days") or {}).items() if k != "test"}
     if not full.get("forecast_in_training"):
         parts.pop("forecast", None)

@@ -123,3 +123,55 @@ def test_an_edited_model_file_with_a_wrong_shape_names_the_key(building, tmp_pat
     path.write_text(yaml.safe_dump(doc))
     with pytest.raises(DataError, match=r"m\.yaml: key 'B' has shape \(3, 5\), expected \(4, 5\)"):
         load_model(path)
+
+
+SHORT = ["days.train.limit=2", "days.val.limit=1", "days.test.limit=1", "days.start_step=120", "days.n_steps=48",
+         "progress=false"]
+
+
+def test_identified_model_is_what_controllers_get_and_opt_keeps_the_plant():
+    """model=identified: RBC runs the plant's first training days, the model is fitted from them (exact here:
+    noise-free data of the nominal plant), controllers plan on it, OPT on the plant."""
+    from lbcx.app import build, compose_config
+
+    exp = build(compose_config(["model=identified", "model.days=2", *SHORT]))
+    assert exp.identified is not None and exp.identified.train_days == ("2020-07-01", "2020-07-02")
+    np.testing.assert_allclose(coefficients(exp.building), coefficients(exp.inputs.building), rtol=1e-6)
+    assert exp.building is not exp.inputs.building and exp.simulated is exp.inputs.building
+    perturbed = build(compose_config(["model=identified", "plant=perturbed", "plant.dynamics=0.2", *SHORT]))
+    assert perturbed.controller(compose_config(["controller=opt", *SHORT]).controller).building is perturbed.simulated
+    assert perturbed.controller().building is perturbed.building  # RBC, the default controller: the model
+    np.testing.assert_allclose(coefficients(perturbed.building), coefficients(perturbed.simulated), rtol=1e-6)
+    with pytest.raises(ValueError, match=r"model\.method='fast'"):
+        build(compose_config(["model=identified", "model.method=fast", *SHORT]))
+
+
+def test_a_run_on_the_identified_model_logs_it(tmp_path, monkeypatch):
+    import mlflow
+    from omegaconf import OmegaConf
+
+    from lbcx import tracking
+    from lbcx.app import compose_config, run
+
+    monkeypatch.chdir(tmp_path)
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    row = run(compose_config(["model=identified", "model.days=1", "baseline=false", f"mlflow.tracking_uri={uri}",
+                              *SHORT])).iloc[0]
+    client = mlflow.MlflowClient(uri)
+    r = client.get_run(row["run_id"])
+    assert r.data.metrics["model/train_open_loop_rmse_k_max"] < 1e-6 and r.data.metrics["model/days"] == 1
+    assert "identified_model.yaml" in {a.path for a in client.list_artifacts(row["run_id"])}
+    exact = OmegaConf.to_container(compose_config(SHORT), resolve=True)
+    assert tracking.config_hash(exact) == tracking.config_hash({k: v for k, v in exact.items() if k != "model"})
+
+
+
+def test_learners_on_an_identified_model_share_training_only_on_the_same_plant():
+    from lbcx import tracking
+
+    def key(model: str, plant_seed: int) -> str:
+        return tracking.training_key({"model": {"name": model}, "plant": {"name": "perturbed", "seed": plant_seed},
+                                      "controller": {"name": "dpc", "seed": 0}}, {})
+
+    assert key("exact", 1) == key("exact", 2)  # the model is the published one whatever the plant
+    assert key("identified", 1) != key("identified", 2)  # each plant's data give their own model
