@@ -45,6 +45,11 @@ MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   the seconds until the validation cost came within 10% of OPT's; ``--seeds N`` trains N seeds one
   after the other and adds the mean and 95% interval.
   ``--first-seed S`` starts the seeds of all three learner sections at S.
+* ``identify``: the ROM identified from 7 and 24 July days of RBC operation on each of five
+  buildings per mismatch level (mid, high), read by sensors with 0.2 K noise, by the open-loop
+  simulation error and by one-step least squares: the 24-hour open-loop RMSE per zone on the
+  validation week against the true temperatures (target <= 0.1 K), the nominal model's, and the
+  seconds per fit.
 """
 
 from __future__ import annotations
@@ -76,7 +81,7 @@ from lbcx.stats import fmt, seed_interval
 from lbcx.trainers import MPCCLTrainer
 from lbcx.training import score
 
-SECTIONS = ("opt", "sim", "mpc", "dpc", "parallel", "mpccl", "rlc")
+SECTIONS = ("opt", "sim", "mpc", "dpc", "parallel", "mpccl", "rlc", "identify")
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -514,6 +519,39 @@ def bench_rlc(program: str = "tou", K: int = 3, overrides: tuple[str, ...] = (),
     return rows + trained + over_seeds(trained, ("rel_error_vs_opt", "train_s"))
 
 
+def bench_identify(levels: Sequence[str] = ("mismatch_mid", "mismatch_high"), plant_seeds: Sequence[int] = range(5),
+                   train_days: Sequence[int] = (7, 24), sensor_k: float = 0.2) -> list[dict[str, Any]]:
+    """Identification from RBC operation, as ``model=identified`` logs it (the plant's sensors at
+    ``sensor_k``): per building, level, training days and method, the 24-hour open-loop RMSE per zone
+    on the validation week against the true temperatures (target <= 0.1 K), beside the nominal model's,
+    and the seconds the fit took."""
+    from lbcx.app import operate
+    from lbcx.identify import identify, open_loop_rmse
+    from lbcx.identify.data import Trajectories
+
+    rows = []
+    for level in levels:
+        for seed in plant_seeds:
+            exp = _learner("rbc", "tou", 12, 0, f"+condition={level}", f"plant.seed={seed}",
+                           f"plant.sensor_k={sensor_k}")
+            val = exp.scenario("val")
+            r = simulate(exp.controller(), val, exp.simulated)
+            days = tuple(str(d.date()) for d in val.days)
+            held = Trajectories(days, r.T[:, :-1], r.u, val.w[:, : val.n_steps], "validation week, true temperatures")
+            nominal = float(open_loop_rmse(exp.building, held).max())
+            for n in train_days:
+                data = operate(exp, "rbc", n)
+                for method in ("output_error", "one_step"):
+                    fit = identify(data, exp.building, method)
+                    rmse = open_loop_rmse(fit.building, held)
+                    rows.append({"bench": "identify", "variant": f"{level}, plant seed {seed}, {n} days, {method}",
+                                 "fit_s": round(fit.seconds, 2), "val_24h_rmse_k_max": round(float(rmse.max()), 4),
+                                 "val_24h_rmse_k": np.round(rmse, 3).tolist(), "nominal_rmse_k_max": round(nominal, 3),
+                                 "target_rmse_k": 0.1})
+                    print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
+    return rows
+
+
 def reference_s(repeats: int = 3) -> float:
     """Seconds for a fixed workload (sparse LDL-like factorisations and a Python loop), best of ``repeats``.
 
@@ -595,6 +633,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
                             overrides=tuple(args.mpccl_override))
     if "rlc" in sections:
         rows += bench_rlc(overrides=tuple(args.rlc_override), seeds=seeds)
+    if "identify" in sections:
+        rows += bench_identify()
     rows.append({"bench": "machine", "variant": "reference workload, after",
                  "reference_s": round(reference_s(), 3)})
     table = pd.DataFrame(rows)
