@@ -23,6 +23,7 @@ import logging
 import tempfile
 import time
 from dataclasses import dataclass, field, replace
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -175,7 +176,9 @@ class Experiment:
     test_inputs: Inputs | None = None
     #: What controllers read of the zone temperatures on the test days (the plant's sensors).
     sensors: Sensors = EXACT
-    #: The model identified from the building's operation (``model=identified``); None: the published one.
+    #: The controllers' model when the ``model`` group gives another than the published one (None).
+    model: Building | None = None
+    #: How ``model`` was identified from the building's operation (``model=identified``).
     identified: Fit | None = None
 
     @property
@@ -186,7 +189,7 @@ class Experiment:
     @property
     def building(self) -> Building:
         """The model the controllers plan and train with."""
-        return self.inputs.building if self.identified is None else self.identified.building
+        return self.inputs.building if self.model is None else self.model
 
     @property
     def simulated(self) -> Building:
@@ -259,9 +262,8 @@ def build(cfg: DictConfig) -> Experiment:
         raise ConfigError(str(err.__cause__ or err)) from err
     exp = Experiment(cfg, inputs, program, days, forecast, plant.building(inputs.building), test_inputs,
                      plant.sensors)
-    if source.operator is None:
-        return exp
-    return replace(exp, identified=source.fit(inputs.building, operate(exp, source.operator, source.days)))
+    model, fit = source.model(inputs.building, exp.simulated, partial(operate, exp))
+    return replace(exp, model=None if model is inputs.building else model, identified=fit)
 
 
 def operate(exp: Experiment, operator: str, n_days: int | None) -> Trajectories:

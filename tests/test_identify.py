@@ -142,6 +142,9 @@ def test_identified_model_is_what_controllers_get_and_opt_keeps_the_plant():
     assert perturbed.controller(compose_config(["controller=opt", *SHORT]).controller).building is perturbed.simulated
     assert perturbed.controller().building is perturbed.building  # RBC, the default controller: the model
     np.testing.assert_allclose(coefficients(perturbed.building), coefficients(perturbed.simulated), rtol=1e-6)
+    oracle = build(compose_config(["model=oracle", "plant=perturbed", "plant.dynamics=0.2", *SHORT]))
+    assert oracle.building == oracle.simulated != oracle.inputs.building and oracle.identified is None
+    assert build(compose_config(SHORT)).model is None  # model=exact: the published model
     with pytest.raises(ValueError, match=r"model\.method='fast'"):
         build(compose_config(["model=identified", "model.method=fast", *SHORT]))
 
