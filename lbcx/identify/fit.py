@@ -40,10 +40,14 @@ def coefficients(b: Building) -> np.ndarray:
 
 
 def regressors(b: Building, T: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """``[..., 5 zones, 5]``: per zone the terms that multiply A, B[0..3] in the step (from ``T``)."""
+    """``[..., 5 zones, 5]``: per zone the terms that multiply A, B[0..3] in the step (from ``T``).
+
+    The step is linear in the coefficients, so each term is :func:`lbcx.building.physics.step` with
+    that coefficient 1 in every zone and the others 0: the plant's own step, not a second derivation.
+    """
     x = b.state_from_temps(T)
-    m, t_s = u[..., :N_ZONES], u[..., N_ZONES:]
-    return np.stack([x, w[..., :1] - T, m * (t_s - T), T[..., list(b.neighbor)] - T, w[..., 1:]], axis=-1)
+    unit = np.eye(N_COEF)[:, :, None] * np.ones(N_ZONES)  # [coefficient, 5 coefficients, 5 zones]
+    return np.stack([phy.step(with_coefficients(b, e), x, u, w, T=T) for e in unit], axis=-1)
 
 
 def simulate(b: Building, traj: Trajectories) -> np.ndarray:
