@@ -93,8 +93,19 @@ class Perturbed:
         return Sensors(self.sensor_k, self.seed)
 
     def building(self, model: Building) -> Building:
-        rng = np.random.default_rng(self.seed)
-        A = np.minimum(np.array(model.A) * (1.0 + self.dynamics * rng.standard_normal(N_ZONES)), MAX_DECAY)
-        scale = np.array([self.dynamics] * 3 + [self.gains])[:, None]
-        B = np.array(model.B) * (1.0 + scale * rng.standard_normal((4, N_ZONES)))
+        A, B = draw(model, self.dynamics, self.gains, np.random.default_rng(self.seed))
         return replace(model, A=tuple(float(a) for a in A), B=tuple(tuple(float(v) for v in row) for row in B))
+
+
+def draw(model: Building, dynamics: float, gains: float, rng: np.random.Generator,
+         n: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The model's ``A`` and ``B`` with :class:`Perturbed`'s multiplicative errors: ``A [5]``, ``B [4, 5]``,
+    or ``n`` draws at once, ``A [n, 5]``, ``B [4, n, 5]`` (a training ensemble, one building per day).
+
+    ``A``'s errors are drawn first, then ``B``'s, from ``rng``; the decays are capped at :data:`MAX_DECAY`.
+    """
+    shape = (N_ZONES,) if n is None else (n, N_ZONES)
+    A = np.minimum(np.array(model.A) * (1.0 + dynamics * rng.standard_normal(shape)), MAX_DECAY)
+    scale = np.array([dynamics] * 3 + [gains]).reshape(4, *[1] * len(shape))
+    B0 = np.array(model.B).reshape(4, *[1] * (len(shape) - 1), N_ZONES)
+    return A, B0 * (1.0 + scale * rng.standard_normal((4, *shape)))

@@ -48,6 +48,40 @@ def test_torch_rollout_is_the_simulator(short_tou, building):
     assert torch.equal(pieces, cost) and torch.equal(acts, torch.as_tensor(u))
 
 
+def test_randomized_training_rolls_each_day_through_its_own_drawn_building(short_tou, building):
+    """Domain randomisation: the ensemble of [days, 5] coefficients steps each day exactly as that
+    day's own perturbed building does in the numpy simulator, from the randomised start; draws are
+    lbcx.plant.draw's, so a zero spread gives the model back."""
+    import dataclasses
+
+    from lbcx.plant import draw
+
+    d = DPC(building, "tou", 3, hidden=[8], trainer={"dtype": "float64", "randomize_dynamics": 0.1,
+                                                      "randomize_gains": 0.2, "randomize_T0_k": 1.0},
+            progress=False)
+    batch = to_batch(short_tou, building, d.features, torch.float64, "cpu")
+    drawn, ensemble = d.ensemble(batch, np.random.default_rng(3))
+    A, B = draw(building, 0.1, 0.2, np.random.default_rng(3), 2)
+    assert np.allclose(ensemble.A.numpy(), A) and not np.allclose(A[0], A[1])
+    T0 = np.array([[building.C[z] * v + building.mean_output[z] for z, v in enumerate(x)] for x in drawn.x0.numpy()])
+    assert 0.1 < np.abs(T0 - short_tou.T0).mean() < 3.0
+    u = np.random.default_rng(0).uniform(building.lb, building.ub, size=(2, short_tou.n_steps, 6))
+    cost, _ = rollout(None, drawn, ensemble, d.features, actions=torch.as_tensor(u))
+    for day in range(2):
+        own = dataclasses.replace(building, A=tuple(A[day]), B=tuple(tuple(r) for r in B[:, day]))
+
+        class Schedule(Constant):
+            def act(self, obs):
+                return u[day:day + 1, obs.t]
+
+        sc = dataclasses.replace(short_tou.subset([day]), T0=T0[day:day + 1])
+        assert cost[day].item() == pytest.approx(simulate(Schedule(own), sc, own).daily_cost[0], rel=1e-12)
+    assert np.allclose(draw(building, 0.0, 0.0, np.random.default_rng(1), 2)[0], building.A)
+    with pytest.raises(ValueError, match=r"trainer.randomize_dynamics, trainer.randomize_gains, "
+                                         r"trainer.randomize_T0_k: must be >= 0"):
+        DPC(building, "tou", 3, hidden=[8], trainer={"randomize_gains": -0.1})
+
+
 @pytest.mark.parametrize("compile_steps", [0, 3])
 def test_gradient_matches_finite_differences(short_tou, building, compile_steps):
     """The training rollout's gradient, eager and compiled (in pieces of 3 of the 12 steps), against

@@ -37,6 +37,12 @@ EXO_NAMES = ("T_oa", "Q_solar_1", "Q_solar_2", "Q_solar_3", "Q_solar_4", "Q_sola
 COST_TERMS = ("energy_cost", "comfort_cost", "pc_cost", "cost")
 
 
+def _width(v: Any) -> int:
+    """Entries of a parameter vector: its last axis (an ensemble's coefficients are ``[n, 5]`` arrays)."""
+    shape = np.shape(v)
+    return int(shape[-1]) if shape else 0
+
+
 def _floats(a: Any) -> tuple[float, ...]:
     return tuple(float(v) for v in np.asarray(a, dtype=float).ravel())
 
@@ -47,7 +53,10 @@ class Building:
 
     Stored as tuples of Python floats: they multiply numpy arrays, torch
     tensors and casadi symbols alike without dtype surprises, and keep the
-    dataclass hashable so solvers can be cached per building.
+    dataclass hashable so solvers can be cached per building.  A training
+    ensemble (:func:`lbcx.plant.draw`) holds ``A`` and the rows of ``B`` as
+    ``[n, 5]`` tensors instead, one building per day of a batch: the same
+    functions then step ``n`` different buildings at once.
     """
 
     A: tuple[float, ...]
@@ -68,9 +77,9 @@ class Building:
         for name, value, n in (("A", self.A, 5), ("C", self.C, 5), ("mean_output", self.mean_output, 5),
                                ("neighbor", self.neighbor, 5), ("u_min", self.u_min, 6),
                                ("u_max", self.u_max, 6), ("T_init", self.T_init, 5)):
-            if len(value) != n:
-                raise ValueError(f"building.{name} must have {n} entries, got {len(value)}")
-        if len(self.B) != 4 or any(len(r) != N_ZONES for r in self.B):
+            if _width(value) != n:
+                raise ValueError(f"building.{name} must have {n} entries, got {_width(value)}")
+        if len(self.B) != 4 or any(_width(r) != N_ZONES for r in self.B):
             raise ValueError("building.B must be 4x5 (feature rows x zones)")
         bad = [ACTION_NAMES[i] for i in range(N_ACTIONS) if self.u_min[i] > self.u_max[i]]
         if bad:

@@ -7,6 +7,11 @@ through the *exact* plant written in torch (the one physics of
 descending the gradient of the realised mean daily cost.  Online it is one
 forward pass per step.
 
+With domain randomisation (``trainer.randomize_*``, off by default) each
+training day is rolled out through its own building drawn around the model,
+from a randomised start, so the policy must act on the state it reads rather
+than on a schedule learned for one building.
+
 Read top to bottom: the policy, the differentiable rollout, the training loop
 (curves, checkpoints, resume), then the controller interface.
 
@@ -32,11 +37,16 @@ from lbcx.building.backends import get_ops
 from lbcx.building.physics import Building
 from lbcx.controllers.policy import PolicyLearner
 from lbcx.features import Features
+from lbcx.plant import draw
 from lbcx.scenario import Observation, Scenario
 from lbcx.trainers import DPCTrainer
 
 log = logging.getLogger(__name__)
 TORCH = get_ops("torch")
+#: The trainer keys of domain randomisation (all 0: off).
+RANDOMIZE = ("randomize_dynamics", "randomize_gains", "randomize_T0_k")
+#: Appended to the seed for the validation days' fixed draw of the ensemble.
+VAL_ENSEMBLE_STREAM = 7
 
 # --- the policy -------------------------------------------------------------------------------
 class Policy(nn.Module):
@@ -162,6 +172,8 @@ class DPC(PolicyLearner):
         self.dtype = getattr(torch, self.cfg["dtype"])
         if self.init not in ("mid", "min_power"):
             raise ValueError(f"controller.init={self.init!r}: expected mid or min_power")
+        if any(float(self.cfg[k]) < 0 for k in RANDOMIZE):
+            raise ValueError(f"trainer.{', trainer.'.join(RANDOMIZE)}: must be >= 0 (0: off)")
         if self.cfg["compile_steps"] < 0:
             raise ValueError(f"trainer.compile_steps={self.cfg['compile_steps']}: expected >= 0 (0: eager)")
         if self.cfg["compile_steps"] and self.device == "cpu":
@@ -202,6 +214,10 @@ class DPC(PolicyLearner):
         data = to_batch(train, self.building, self.features, self.dtype, self.device)
         val_data = None if val is None else to_batch(val, self.building, self.features, self.dtype, self.device)
         B, bs, epochs = train.n_days, min(int(cfg["batch_days"]), train.n_days), int(cfg["epochs"])
+        randomized = any(float(cfg[k]) for k in RANDOMIZE)
+        val_building = self.building
+        if randomized and val_data is not None:
+            val_data, val_building = self.ensemble(val_data, np.random.default_rng([self.seed, VAL_ENSEMBLE_STREAM]))
         if cfg["compile_steps"]:
             # Each training compiles afresh (from torch's on-disk cache when it can), so a process that
             # trains many configurations in turn never reaches dynamo's limit of recompilations.
@@ -214,7 +230,10 @@ class DPC(PolicyLearner):
             self.policy.train()
             order, costs = rng.permutation(B), []
             for i in range(0, B, bs):
-                daily = self.train_rollout(data.days(order[i:i + bs]))
+                batch, building = data.days(order[i:i + bs]), self.building
+                if randomized:
+                    batch, building = self.ensemble(batch, rng)
+                daily = self.train_rollout(batch, building)
                 self.optimizer.zero_grad()
                 daily.mean().backward()
                 nn.utils.clip_grad_norm_(self.policy.parameters(), float(cfg["grad_clip"]))
@@ -222,21 +241,39 @@ class DPC(PolicyLearner):
                 costs.extend(daily.detach().cpu().tolist())
             return costs
 
-        val_fn = None if val_data is None else (lambda: self.evaluate(val_data))
+        val_fn = None if val_data is None else (lambda: self.evaluate(val_data, val_building))
         training.train(self, epoch_fn, val_fn, cfg, tracker, self.seed, self.progress, "DPC epochs")
 
-    def train_rollout(self, batch: Batch) -> torch.Tensor:
-        """Daily costs ``[B]`` of ``batch`` under the policy, differentiable, as training computes them:
-        compiled in pieces of ``trainer.compile_steps`` steps (eagerly at 0)."""
+    def ensemble(self, batch: Batch, rng: np.random.Generator) -> tuple[Batch, Building]:
+        """``batch`` on buildings drawn around the model, one per day (``trainer.randomize_*``), from
+        start temperatures off by N(0, randomize_T0_k^2) K: the batch with those starts, and the
+        buildings as one :class:`Building` of ``[days, 5]`` tensors."""
+        c, n = self.cfg, int(batch.x0.shape[0])
+        A, Bs = draw(self.building, float(c["randomize_dynamics"]), float(c["randomize_gains"]), rng, n)
+        T0 = phy.temps(self.building, batch.x0.detach().cpu().double().numpy())
+        T0 = T0 + float(c["randomize_T0_k"]) * rng.standard_normal(T0.shape)
+
+        def t(a: np.ndarray) -> torch.Tensor:
+            return torch.as_tensor(a, dtype=self.dtype, device=self.device)
+
+        return (dataclasses.replace(batch, x0=t(self.building.state_from_temps(T0))),
+                dataclasses.replace(self.building, A=t(A), B=tuple(t(row) for row in Bs)))
+
+    def train_rollout(self, batch: Batch, building: Building | None = None) -> torch.Tensor:
+        """Daily costs ``[B]`` of ``batch`` under the policy on ``building`` (default: the model),
+        differentiable, as training computes them: compiled in pieces of ``trainer.compile_steps``
+        steps (eagerly at 0)."""
         chunk = int(self.cfg["compile_steps"]) or None
         # The start state as a leaf that requires grad, like every later piece's: one compiled graph.
         batch = dataclasses.replace(batch, x0=batch.x0.detach().requires_grad_())
-        return rollout(self.policy, batch, self.building, self.features, steps=self._steps, chunk=chunk)[0]
+        building = self.building if building is None else building
+        return rollout(self.policy, batch, building, self.features, steps=self._steps, chunk=chunk)[0]
 
     @torch.no_grad()
-    def evaluate(self, data: Batch) -> float:
+    def evaluate(self, data: Batch, building: Building | None = None) -> float:
         self.policy.eval()
-        return float(rollout(self.policy, data, self.building, self.features)[0].mean())
+        building = self.building if building is None else building
+        return float(rollout(self.policy, data, building, self.features)[0].mean())
 
     # the controller interface
     def reset(self, scenario: Scenario) -> None:
