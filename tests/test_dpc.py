@@ -71,7 +71,7 @@ def test_randomized_training_rolls_each_day_through_its_own_drawn_building(short
         own = dataclasses.replace(building, A=tuple(A[day]), B=tuple(tuple(r) for r in B[:, day]))
 
         class Schedule(Constant):
-            def act(self, obs):
+            def act(self, obs, day=day):
                 return u[day:day + 1, obs.t]
 
         sc = dataclasses.replace(short_tou.subset([day]), T0=T0[day:day + 1])

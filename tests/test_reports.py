@@ -350,3 +350,40 @@ def test_robustness_section_regret_ranking_and_findings(tmp_path, monkeypatch):
     assert "TOU under noise_mid: rbc overtakes mpc-48 (mpc-48 rank 1 -> 2" in found
     text = index.read_text()
     assert "# Robustness" in text and "![fig_robust_forecast.png]" in text and "![fig_robust_plant.png]" in text
+
+
+def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_path, monkeypatch):
+    """mismatch_mid on two buildings (plant seeds 0 and 1, each with its own OPT): MPC-48's regret is 2%
+    on one and 6% on the other, so 4% pooled over the building-days, with the t interval over the two
+    buildings; DPC trained with domain randomisation and DPC on an identified model are cells of their own."""
+    from lbcx.stats import seed_interval
+
+    monkeypatch.chdir(tmp_path)
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    opt = [800.0, 900.0, 1000.0, 1100.0, 1200.0]
+    for cond, params in {"perfect": {}, "mismatch_mid": {"plant.name": "perturbed", "plant.dynamics": "0.05"}}.items():
+        for plant_seed in ([None] if cond == "perfect" else [0, 1]):
+            key = "k" if plant_seed is None else f"m{plant_seed}"
+            own = params | ({} if plant_seed is None else {"plant.seed": str(plant_seed)})
+            mpc = 1.0 if plant_seed is None else (1.02, 1.06)[plant_seed]
+            _condition_run(tmp_path, cond, "opt", 12, key, opt, opt, own)
+            _condition_run(tmp_path, cond, "mpc", 48, key, [c * mpc for c in opt], opt, own)
+            _condition_run(tmp_path, cond, "dpc", 3, key, [c * 1.5 for c in opt], opt, own)
+            _condition_run(tmp_path, cond, "dpc", 3, key, [c * 1.1 for c in opt], opt,
+                           own | {"trainer.randomize_dynamics": "0.1"})
+            _condition_run(tmp_path, cond, "dpc", 3, key, [c * 1.2 for c in opt], opt,
+                           own | {"model.name": "identified"})
+    runs = load_condition_runs(store)
+    assert sorted(runs.loc[runs["condition"] == "mismatch_mid", "plant_seed"].unique()) == [0, 1]
+    assert set(runs["controller"]) == {"opt", "mpc", "dpc", "dpc+dr", "dpc@identified"}
+    report(store, tmp_path / "out")
+    regret = pd.read_csv(tmp_path / "out" / "robustness_regret.csv").set_index(["condition", "cell"])
+    mpc = regret.loc[("mismatch_mid", "mpc-48")]
+    assert mpc["buildings"] == 2 and mpc["days"] == 10 and mpc["regret"] == pytest.approx(0.04)
+    mean, low, high, _ = seed_interval(pd.Series([0.02, 0.06]))
+    assert (mpc["building_mean"], mpc["building_low"], mpc["building_high"]) == pytest.approx((mean, low, high))
+    assert regret.loc[("mismatch_mid", "dpc+dr-3"), "regret"] == pytest.approx(0.1)
+    assert regret.loc[("mismatch_mid", "dpc@identified-3"), "regret"] == pytest.approx(0.2)
+    assert regret.loc[("mismatch_mid", "dpc-3"), "regret"] == pytest.approx(0.5)
+    assert regret.loc[("perfect", "mpc-48"), "buildings"] == 1

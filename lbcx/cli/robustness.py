@@ -30,7 +30,7 @@ import pandas as pd
 from lbcx.cli.compare import Cell, cell_label, compare, daily_costs, find_cell, hottest_fifth
 from lbcx.cli.runs import table_rel_error
 from lbcx.plots import ORDER, PROGRAMS, headless, legend_below, save
-from lbcx.stats import fmt
+from lbcx.stats import fmt, seed_interval
 
 #: The pseudo-condition of the perfect condition's runs scored on the hottest fifth of their test days.
 HOTTEST = "perfect, hottest fifth"
@@ -45,33 +45,47 @@ MIN_DAYS = 5
 @dataclass(frozen=True)
 class Scored:
     """One condition's cells: what it is (``family``, ``severity``), each cell's error over seeds (``rel``,
-    as :func:`table_rel_error` gives it) and its daily test costs (``daily``, by cell)."""
+    as :func:`table_rel_error` gives it) and its daily test costs (``daily``, by cell).  Under a condition
+    run on several buildings (plant seeds), ``daily`` is indexed by (plant seed, date) and ``rel``'s
+    error and interval are over the buildings (each building's error the mean of its seeds)."""
 
     family: str
     severity: float
     rel: pd.DataFrame
     daily: dict[Cell, pd.DataFrame]
     seed_intervals: bool = True
+    buildings: int = 1
 
 
 def score_conditions(runs: pd.DataFrame) -> tuple[dict[str, Scored], list[str]]:
     """Per condition of ``runs`` (:func:`lbcx.cli.runs.load_condition_runs`), its cells scored, and notes
     naming what could not be.  A condition without its own OPT run borrows the OPT of another with the
-    same baseline key (a forecast changes no baseline: OPT reads the true weather).  When some condition
+    same baseline key (a forecast changes no baseline: OPT reads the true weather).  A condition run on
+    several buildings pools them (:func:`pool_buildings`), each against its own OPT.  When some condition
     other than perfect has runs, the perfect condition's cells are also scored on the hottest fifth of
     OPT's test days (:data:`HOTTEST`, family ``climate``, no interval over seeds: the seeds' errors are
     over all days)."""
     out, notes = {}, []
     opts = runs[runs["controller"] == "opt"]
+    seeds = runs["plant_seed"] if "plant_seed" in runs else pd.Series(pd.NA, index=runs.index)
     for cond, g in runs.groupby("condition", sort=False):
-        for prog, p in g.groupby("program", sort=False):
-            if not (p["controller"] == "opt").any() and "tags.baseline_key" in runs:
-                same = opts[opts["tags.baseline_key"] == p["tags.baseline_key"].iloc[0]].head(1)
-                if same.empty:
-                    notes.append(f"{cond}/{prog}: no OPT run of its baseline key, so no regret")
-                g = pd.concat([g, same])
-        rel = table_rel_error(g)
-        out[cond] = Scored(str(g["family"].iloc[0]), float(g["severity"].iloc[0]), rel, daily_costs(rel))
+        parts = {}
+        for seed, b in g.groupby(seeds[g.index], sort=True, dropna=False):
+            for prog, p in b.groupby("program", sort=False):
+                if not (p["controller"] == "opt").any() and "tags.baseline_key" in runs:
+                    same = opts[opts["tags.baseline_key"] == p["tags.baseline_key"].iloc[0]].head(1)
+                    if same.empty:
+                        where = cond if pd.isna(seed) else f"{cond} (plant seed {seed})"
+                        notes.append(f"{where}/{prog}: no OPT run of its baseline key, so no regret")
+                    b = pd.concat([b, same])
+            rel = table_rel_error(b)
+            parts[seed] = (rel, daily_costs(rel))
+        family, severity = str(g["family"].iloc[0]), float(g["severity"].iloc[0])
+        if len(parts) == 1:
+            ((rel, daily),) = parts.values()
+            out[cond] = Scored(family, severity, rel, daily)
+        else:
+            out[cond] = Scored(family, severity, *pool_buildings(parts), buildings=len(parts))
     if "perfect" in out and any(sc.family != "perfect" for sc in out.values()):
         perfect, hot = out["perfect"], {}
         for prog in PROGRAMS:
@@ -83,11 +97,33 @@ def score_conditions(runs: pd.DataFrame) -> tuple[dict[str, Scored], list[str]]:
     return out, notes
 
 
+def pool_buildings(parts: dict[object, tuple[pd.DataFrame, dict[Cell, pd.DataFrame]]]
+                   ) -> tuple[pd.DataFrame, dict[Cell, pd.DataFrame]]:
+    """One condition's buildings (``{plant seed: (rel, daily)}``) as one: each cell's daily costs indexed
+    by (plant seed, date), so a paired comparison pairs a building's day with the same building's day;
+    its error the mean of the buildings' errors, with the t interval over the buildings (``rel_low``,
+    ``rel_high``) and their number (``buildings``)."""
+    rels = pd.concat([rel.assign(plant_seed=seed) for seed, (rel, _) in parts.items()], ignore_index=True)
+    rows = []
+    for _, g in rels.groupby(["program", "controller", "lookahead"], dropna=False, sort=True):
+        mean, low, high, n = seed_interval(g["rel_error_vs_opt"])
+        rows.append({**g.iloc[0].to_dict(), "rel_error_vs_opt": mean, "rel_low": low, "rel_high": high,
+                     "seeds": int(g["seeds"].max()), "buildings": n,
+                     "rel_error (95% CI over seeds)": fmt(mean, low, high, 4),
+                     "cost_mean": g["cost_mean"].mean(), "run_ids": ",".join(g["run_ids"])})
+    cells = {cell for _, daily in parts.values() for cell in daily}
+    daily = {cell: pd.concat({seed: d[cell] for seed, (_, d) in parts.items() if cell in d}, names=["plant_seed"])
+             for cell in cells}
+    return pd.DataFrame(rows).drop(columns="plant_seed"), daily
+
+
 def table_regret(scored: dict[str, Scored]) -> pd.DataFrame:
     """One row per (condition, program, cell) but OPT: ``regret`` against that condition's OPT on the same
-    test days with its paired interval over the days (``low``, ``high``, ``days``), and the mean of the
-    seeds' errors with its interval (``seed_mean``, ``seed_low``, ``seed_high``); only the cells run under
-    some condition other than perfect (none without one)."""
+    test days with its paired interval over the days (``low``, ``high``, ``days``; over each building's
+    days against its own OPT when the condition has several ``buildings``), and the mean of the seeds'
+    errors with its interval (``seed_mean``, ``seed_low``, ``seed_high``) or, over several buildings,
+    the mean of the buildings' errors with the interval over buildings (``building_mean``, ...); only
+    the cells run under some condition other than perfect (none without one)."""
     rows = []
     for cond, sc in scored.items():
         for _, r in sc.rel[sc.rel["controller"] != "opt"].iterrows():
@@ -95,12 +131,16 @@ def table_regret(scored: dict[str, Scored]) -> pd.DataFrame:
             opt = find_cell(sc.daily, r["program"], "opt")
             if mine is None or opt is None:
                 continue
-            seeds = (r["rel_error_vs_opt"], r["rel_low"], r["rel_high"]) if sc.seed_intervals else (np.nan,) * 3
+            spread = (r["rel_error_vs_opt"], r["rel_low"], r["rel_high"]) if sc.seed_intervals else (np.nan,) * 3
+            over = ("building_mean", "building_low", "building_high") if sc.buildings > 1 else \
+                ("seed_mean", "seed_low", "seed_high")
             rows.append({"condition": cond, "family": sc.family, "severity": sc.severity, "program": r["program"],
                          "controller": r["controller"], "lookahead": r["lookahead"],
                          "cell": cell_label(r["controller"], r["lookahead"]), "seeds": r["seeds"],
-                         **_regret(mine, opt), **dict(zip(("seed_mean", "seed_low", "seed_high"), seeds,
-                                                          strict=True))})
+                         "buildings": sc.buildings, **_regret(mine, opt),
+                         "seed_mean": np.nan, "seed_low": np.nan, "seed_high": np.nan,
+                         "building_mean": np.nan, "building_low": np.nan, "building_high": np.nan,
+                         **dict(zip(over, spread, strict=True))})
     out = pd.DataFrame(rows)
     if out.empty:
         return out

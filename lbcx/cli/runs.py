@@ -3,8 +3,8 @@
 * :func:`load_runs`: the paper's setting (perfect forecasts, the model as the plant, the training
   site), one run per (program, controller, lookahead, seed);
 * :func:`load_condition_runs`: the robustness conditions (``conf/condition``, tag ``condition``), one
-  run per (condition, program, controller, lookahead, seed), with each condition's family and
-  severity;
+  run per (condition, plant seed, program, controller, lookahead, seed), with each condition's family
+  and severity;
 * :func:`table_rel_error`: per cell, the error vs OPT as the mean and 95% interval over its seeds.
 
 Runs that would mislead a table are left out and named (``runs.attrs["left_out"]``), never dropped
@@ -67,8 +67,11 @@ def load_runs(store: str) -> pd.DataFrame:
 
 
 def load_condition_runs(store: str) -> pd.DataFrame:
-    """Newest FINISHED run per (condition, program, controller, lookahead, seed), one setting per
-    condition and program as :func:`load_runs` chooses it.  Columns ``condition`` (tag ``condition``;
+    """Newest FINISHED run per (condition, plant seed, program, controller, lookahead, seed), one setting
+    per condition, program and plant seed as :func:`load_runs` chooses it.  A perturbed plant's seed is a
+    building of its own (``plant_seed``, <NA> for the nominal plant); a learner trained with domain
+    randomisation, or a controller given an identified or oracle model, is a cell of its own (its
+    controller named with :func:`variant`'s suffix).  Columns ``condition`` (tag ``condition``;
     runs without one are ``perfect``), ``family`` (``forecast``, ``plant`` or ``climate``: what the
     condition changes; ``perfect`` for none) and ``severity`` (the order within a family: the
     forecast's temperature error in K, persistence after every noise level; the plant's dynamics
@@ -93,10 +96,29 @@ def load_condition_runs(store: str) -> pd.DataFrame:
     other = (runs["family"] != newest["family"]) | (runs["severity"].fillna(-1) != newest["severity"].fillna(-1))
     runs, more = _left_out(runs, other, why)
     mixed += more
-    runs, keys = _one_setting(runs, ["condition", "program"])
-    out = runs.drop_duplicates(["condition", "program", "controller", "lookahead", "seed"]).reset_index(drop=True)
+    runs["plant_seed"] = pd.to_numeric(_param(runs, "plant.seed", "nan"), errors="coerce").astype("Int64")
+    runs["controller"] = runs["controller"] + variant(runs)
+    runs, keys = _one_setting(runs, ["condition", "program", "plant_seed"])
+    out = runs.drop_duplicates(["condition", "plant_seed", "program", "controller", "lookahead", "seed"])
+    out = out.reset_index(drop=True)
     out.attrs["left_out"] = mixed + keys
     return out
+
+
+#: Controllers whose runs do not depend on the model they are given (OPT plans on the plant itself).
+MODEL_FREE = ("opt", "rbc", "replay", "constant")
+#: The trainer keys of domain randomisation (lbcx.trainers.DPCTrainer): a run with one > 0 is its own cell.
+RANDOMIZE = ("trainer.randomize_dynamics", "trainer.randomize_gains", "trainer.randomize_T0_k")
+
+
+def variant(runs: pd.DataFrame) -> pd.Series:
+    """What makes a run its own cell beside the controller's name: ``+dr`` for a learner trained with domain
+    randomisation, ``@<model>`` for a controller given a model other than the exact one (``model`` group)."""
+    dr = pd.concat([pd.to_numeric(_param(runs, k, "0"), errors="coerce").fillna(0) > 0 for k in RANDOMIZE], axis=1)
+    model = _param(runs, "model.name", "exact")
+    by_model = ~runs["controller"].isin(MODEL_FREE) & (model != "exact")
+    return (pd.Series(np.where(dr.any(axis=1), "+dr", ""), index=runs.index)
+            + pd.Series(np.where(by_model, "@" + model, ""), index=runs.index))
 
 
 def _one_setting(runs: pd.DataFrame, by: list[str]) -> tuple[pd.DataFrame, list[str]]:
@@ -105,7 +127,7 @@ def _one_setting(runs: pd.DataFrame, by: list[str]) -> tuple[pd.DataFrame, list[
     key = runs["tags.baseline_key"] if "tags.baseline_key" in runs else pd.Series("", index=runs.index)
     keep = pd.Series(True, index=runs.index)
     notes = []
-    for group, grp in runs.groupby(by, sort=True):  # newest first within each group
+    for group, grp in runs.groupby(by, sort=True, dropna=False):  # newest first within each group
         cells = grp.assign(key=key[grp.index]).drop_duplicates(["key", "controller", "lookahead"])
         counts = cells["key"].value_counts(sort=False)  # keys in order of first (newest) appearance
         ref = counts.index[int(np.argmax(counts.to_numpy()))]
