@@ -40,6 +40,7 @@ from lbcx.data import GainsModel, Inputs, load_inputs, select_days
 from lbcx.data.series import STEPS_PER_DAY
 from lbcx.forecast import PERFECT, Forecast
 from lbcx.identify import Fit, Trajectories, save_model
+from lbcx.identify.protocol import Exact, Source
 from lbcx.metrics import daily_kpis, solver_metrics
 from lbcx.plant import EXACT, Sensors
 from lbcx.plots import fig_hottest_day, headless, save
@@ -50,6 +51,8 @@ from lbcx.threads import use_threads
 from lbcx.trainers import SCHEMAS, NoTrainer
 
 log = logging.getLogger(__name__)
+#: The model source of an experiment built without one (the published model).
+EXACT_MODEL = Exact()
 
 #: The project's Hydra config folder.
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
@@ -180,6 +183,9 @@ class Experiment:
     model: Building | None = None
     #: How ``model`` was identified from the building's operation (``model=identified``).
     identified: Fit | None = None
+    #: Where the model comes from (``conf/model``): it also runs the test days (``model=adaptive``
+    #: re-identifies between them).
+    source: Source = EXACT_MODEL
 
     @property
     def test_site(self) -> Inputs:
@@ -263,7 +269,7 @@ def build(cfg: DictConfig) -> Experiment:
     exp = Experiment(cfg, inputs, program, days, forecast, plant.building(inputs.building), test_inputs,
                      plant.sensors)
     model, fit = source.model(inputs.building, exp.simulated, partial(operate, exp))
-    return replace(exp, model=None if model is inputs.building else model, identified=fit)
+    return replace(exp, model=None if model is inputs.building else model, identified=fit, source=source)
 
 
 def operate(exp: Experiment, operator: str, n_days: int | None) -> Trajectories:
@@ -278,9 +284,14 @@ def operate(exp: Experiment, operator: str, n_days: int | None) -> Trajectories:
     days = exp.days["train"][:n_days]
     sc = make_scenario(exp.inputs, exp.program, days, exp.cfg.days.start_step, exp.cfg.days.n_steps)
     r = simulate(controller, sc, exp.simulated, exp.cfg.lookahead)
+    return sensed(exp, r, f"{operator} on {len(days)} training days")
+
+
+def sensed(exp: Experiment, r: Rollout, source: str) -> Trajectories:
+    """A rollout's operating data as the plant's sensors read the zone temperatures."""
+    sc = r.scenario
     T = np.stack([exp.sensors.read(r.T[:, t], sc.days, sc.first_step + t) for t in range(sc.n_steps)], axis=1)
-    return Trajectories(tuple(d.strftime("%Y-%m-%d") for d in sc.days), T, r.u, sc.w[:, : sc.n_steps],
-                        f"{operator} on {len(days)} training days")
+    return Trajectories(tuple(d.strftime("%Y-%m-%d") for d in sc.days), T, r.u, sc.w[:, : sc.n_steps], source)
 
 
 def _site(cfg: DictConfig, data: DictConfig) -> Inputs:
@@ -291,9 +302,15 @@ def _site(cfg: DictConfig, data: DictConfig) -> Inputs:
 
 
 def evaluate(exp: Experiment, controller: Any, scenario: Scenario) -> tuple[Rollout, pd.DataFrame]:
-    """Closed loop on the exact plant and the per-day KPIs."""
-    rollout = simulate(controller, scenario, exp.simulated, exp.cfg.lookahead, progress=exp.cfg.progress,
-                       workers=exp.cfg.workers)
+    """Closed loop on the exact plant and the per-day KPIs; the model source runs the days (an adaptive
+    one re-identifies between them: its fits are logged on the active run)."""
+
+    def run(c: Any, sc: Scenario) -> Rollout:
+        return simulate(c, sc, exp.simulated, exp.cfg.lookahead, progress=exp.cfg.progress, workers=exp.cfg.workers)
+
+    rollout, fits = exp.source.test(controller, scenario, run, lambda r: sensed(exp, r, "the test days so far"))
+    if fits:
+        log_adaptive(fits)
     return rollout, daily_kpis(rollout, exp.building.dt_h)
 
 
@@ -521,6 +538,12 @@ def log_identified(fit: Fit) -> None:
         about = {"method": fit.method, "train_days": list(fit.train_days), "stderr": fit.stderr, "rmse_k": fit.stats}
         save_model(Path(tmp) / "identified_model.yaml", fit.building, about)
         tracking.log_folder(Path(tmp))
+
+
+def log_adaptive(fits: list[Fit]) -> None:
+    """An adaptive model's re-identifications: how many, their seconds, the last model and its fit."""
+    tracking.log_metrics({"model/refits": float(len(fits)), "model/refit_s_total": sum(f.seconds for f in fits)})
+    log_identified(fits[-1])
 
 
 def fit(exp: Experiment, controller: Any) -> dict[str, float]:

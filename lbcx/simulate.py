@@ -130,7 +130,11 @@ def _simulate_parallel(controller: Controller, scenario: Scenario, building: Bui
                           f"({workers} workers)", disable=not progress, leave=False))
     if hasattr(controller, "stats"):
         controller.stats = [s for _, stats in parts for s in stats]
-    rollouts = [r for r, _ in parts]
+    return concat([r for r, _ in parts], scenario)
+
+
+def concat(rollouts: list[Rollout], scenario: Scenario) -> Rollout:
+    """Rollouts of some of ``scenario``'s days each, in day order, as the one rollout of ``scenario``."""
     arrays = {k: np.concatenate([getattr(r, k) for r in rollouts])
               for k in ("x", "T", "u", "p_chiller", "p_fan", "p_total", *COST_TERMS)}
     return replace(rollouts[0], scenario=scenario, controller_time_s=sum(r.controller_time_s for r in rollouts),

@@ -178,3 +178,56 @@ def test_learners_on_an_identified_model_share_training_only_on_the_same_plant()
 
     assert key("exact", 1) == key("exact", 2)  # the model is the published one whatever the plant
     assert key("identified", 1) != key("identified", 2)  # each plant's data give their own model
+
+
+class Planner(RandomFlows):
+    """Random actions that say which model they were given: as MPC does, it is rebuilt on a new model."""
+
+    def with_model(self, building):
+        return Planner(building)
+
+
+def test_adaptive_model_reidentifies_between_test_days_from_their_own_data(short_tou, building):
+    """model=adaptive on a perturbed plant with exact sensors: day 1 runs on the published model, and from
+    day 1's own data the model of day 2 is the plant's to 1e-6; the rollout is the days' own, in order
+    (these actions do not depend on the model); a controller without with_model runs as it is."""
+    from lbcx.identify.protocol import Adaptive
+
+    plant = Perturbed(dynamics=0.2, gains=0.3, seed=3).building(building)
+    given = []
+
+    def run(controller, scenario):
+        given.append(controller.building)
+        return simulate(controller, scenario, plant)
+
+    def sensed(r):
+        return from_frame(r.trajectories(), "test days")
+
+    rollout, fits = Adaptive(progress=False).test(Planner(building), short_tou, run, sensed)
+    assert len(fits) == 1 and fits[0].train_days == ("2020-08-03",)
+    assert given[0] is building
+    np.testing.assert_allclose(coefficients(given[1]), coefficients(plant), rtol=1e-6)
+    by_day = [simulate(RandomFlows(building), short_tou.subset([d]), plant).cost for d in range(2)]
+    np.testing.assert_array_equal(rollout.cost, np.concatenate(by_day))
+    given.clear()
+    _, none = Adaptive(progress=False).test(RandomFlows(building), short_tou, run, sensed)
+    assert none == [] and len(given) == 1
+    with pytest.raises(ValueError, match=r"model.every=0"):
+        Adaptive(every=0)
+
+
+def test_an_adaptive_run_logs_its_refits(tmp_path, monkeypatch):
+    """python run.py model=adaptive controller=mpcc on a perturbed plant: MPC-C re-identifies after each of
+    the first two of three test days, from noise-free data, and the run logs it."""
+    import mlflow
+
+    from lbcx.app import compose_config, run
+
+    monkeypatch.chdir(tmp_path)
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    days = [s for s in SHORT if not s.startswith(("days.test.limit", "days.n_steps"))]
+    row = run(compose_config(["model=adaptive", "controller=mpcc", "lookahead=6", "plant=perturbed",
+                              "plant.dynamics=0.1", "baseline=false", f"mlflow.tracking_uri={uri}",
+                              "days.test.limit=3", "days.n_steps=24", *days])).iloc[0]
+    m = mlflow.MlflowClient(uri).get_run(row["run_id"]).data.metrics
+    assert m["model/refits"] == 2 and m["model/days"] == 2 and m["model/train_open_loop_rmse_k_max"] < 1e-6

@@ -20,7 +20,7 @@ previous plan, or the safe minimum-power action when it has none.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -48,6 +48,10 @@ class RecedingHorizon:
     def solve(self, win: Window, warm: Plan | None) -> tuple[Plan | None, dict[str, Any]]:
         """Plan over ``win`` from the shifted previous plan ``warm``; ``(None, info)`` on failure."""
         raise NotImplementedError
+
+    def with_model(self, building: Building) -> RecedingHorizon:
+        """The same controller planning on another model (``model=adaptive`` re-identifies it between days)."""
+        return replace(self, building=building)
 
     @property
     def shrinks(self) -> bool:

@@ -11,6 +11,7 @@ Each day is one segment: a transition is a pair of consecutive 5-minute rows of 
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,6 +44,12 @@ class Trajectories:
     @property
     def n_days(self) -> int:
         return len(self.days)
+
+    @staticmethod
+    def concat(parts: Sequence[Trajectories], source: str) -> Trajectories:
+        """The days of ``parts``, in order, as one table."""
+        return Trajectories(tuple(d for p in parts for d in p.days), np.concatenate([p.T for p in parts]),
+                            np.concatenate([p.u for p in parts]), np.concatenate([p.w for p in parts]), source)
 
     def subset(self, idx: list[int] | np.ndarray | slice) -> Trajectories:
         idx = np.arange(self.n_days)[idx]
