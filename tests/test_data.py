@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import pickle
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -18,8 +17,12 @@ from lbcx.data.weather import GainsModel, generate
 
 
 def test_fetch_uses_data_dir_and_checks_hash(tmp_path, monkeypatch):
+    given = tmp_path / "given"
+    given.mkdir()
+    shutil.copy(fetch("comfort-band.csv"), given / "comfort-band.csv")  # wherever this checkout found it
+    monkeypatch.setenv("LBCX_DATA_DIR", str(given))
     src = fetch("comfort-band.csv")
-    assert src.resolve().parent == Path(os.environ["LBCX_DATA_DIR"]).resolve()
+    assert src == given / "comfort-band.csv"
     bad = tmp_path / "comfort-band.csv"
     bad.write_text(src.read_text().replace("28.0", "29.0", 1))
     with pytest.raises(DataError, match=r"comfort-band.csv: sha256 .* does not match"):
@@ -190,7 +193,7 @@ def test_cache_is_reused(tmp_path, monkeypatch):
 
 
 def test_bad_comfort_band_names_file_and_column(tmp_path):
-    src = Path(os.environ["LBCX_DATA_DIR"]) / "comfort-band.csv"
+    src = fetch("comfort-band.csv")
     df = pd.read_csv(src, index_col=0)
     lo, hi = load_comfort_band(src)
     assert (lo.min(), lo.max(), hi.min(), hi.max()) == (16.0, 20.0, 24.5, 28.0)
