@@ -25,9 +25,15 @@ log = logging.getLogger("lbcx")
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> None:
+    from hydra.core.hydra_config import HydraConfig
+
+    from lbcx import tracking
     from lbcx.app import ConfigError, run
     from lbcx.data import DataError
 
+    # The store as the launching shell named it: a relative sqlite path is the launch folder's, also in
+    # a Ray task running in the folder `ray start` ran in (hydra/launcher=ray).
+    cfg.mlflow.tracking_uri = tracking.absolute_store(cfg.mlflow.tracking_uri, HydraConfig.get().runtime.cwd)
     try:
         table = run(cfg)
     except (ConfigError, DataError) as err:

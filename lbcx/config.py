@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import difflib
 import inspect
+import os
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
@@ -117,8 +119,26 @@ class LbcxConfig:
     mlflow: MlflowConf = field(default_factory=MlflowConf)
 
 
+def task_env() -> dict[str, str]:
+    """``${lbcx_task_env:}``: what a Ray task needs of the launching shell's environment (``runtime_env``
+    of ``conf/hydra/launcher/ray.yaml``), each when it is set there: ``LBCX_DATA_DIR`` and
+    ``MLFLOW_TRACKING_URI``, paths made absolute against the launch folder (a task runs in the folder
+    and environment of ``ray start``)."""
+    from lbcx.tracking import absolute_store
+
+    env = {}
+    if os.environ.get("LBCX_DATA_DIR"):
+        env["LBCX_DATA_DIR"] = str(Path(os.environ["LBCX_DATA_DIR"]).expanduser().resolve())
+    if os.environ.get("MLFLOW_TRACKING_URI"):
+        env["MLFLOW_TRACKING_URI"] = absolute_store(os.environ["MLFLOW_TRACKING_URI"], os.getcwd())
+    return env
+
+
 def register() -> None:
-    """Put the schemas into Hydra's ConfigStore (idempotent): the top level and each trainer's."""
+    """Put the schemas into Hydra's ConfigStore and the ``lbcx_task_env`` resolver into OmegaConf
+    (idempotent): the top level and each trainer's."""
+    if not OmegaConf.has_resolver("lbcx_task_env"):
+        OmegaConf.register_new_resolver("lbcx_task_env", task_env)
     cs = ConfigStore.instance()
     cs.store(name="lbcx_schema", node=LbcxConfig)
     for name, node in SCHEMAS.items():

@@ -15,6 +15,7 @@ import contextlib
 import hashlib
 import json
 import logging
+import os
 import sqlite3
 import subprocess
 import tempfile
@@ -165,6 +166,15 @@ def trained_run(key: str) -> str | None:
 def previous_runs(h: str) -> pd.DataFrame:
     """Runs of the active experiment with this config hash, newest first."""
     return mlflow.search_runs(filter_string=f"tags.config_hash = '{h}'", order_by=["attributes.start_time DESC"])
+
+
+def absolute_store(uri: str, base: str | os.PathLike) -> str:
+    """``uri`` with an embedded sqlite store's relative path made absolute against ``base`` (the folder
+    the command was launched from); other stores as they are."""
+    if not uri.startswith("sqlite:///"):
+        return uri
+    path = Path(uri.removeprefix("sqlite:///")).expanduser()
+    return f"sqlite:///{path if path.is_absolute() else (Path(base) / path).resolve()}"
 
 
 def _sqlite_file(uri: str) -> Path | None:

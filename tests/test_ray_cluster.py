@@ -103,13 +103,18 @@ def ray_head(tmp_path):
 
 @pytest.mark.slow
 def test_multirun_attaches_to_a_running_cluster(ray_head, tmp_path):
-    """README's command, `hydra/launcher=ray hydra.launcher.ray.init.address=auto`, runs a 2-job grid on the head."""
+    """README's command, `hydra/launcher=ray hydra.launcher.ray.init.address=auto`, runs a 2-job grid on the head,
+    into the store the launching shell names with MLFLOW_TRACKING_URI (a path relative to where it was launched,
+    not to the folder the tasks run in)."""
     address, env, work = ray_head
-    store = f"sqlite:///{tmp_path}/mlflow.db"
+    launch = tmp_path / "launch"
+    launch.mkdir()
+    store = f"sqlite:///{launch}/store/mlflow.db"
     cmd = [sys.executable, str(ROOT / "run.py"), "-m", "hydra/launcher=ray", "hydra.launcher.ray.init.address=auto",
            "controller=rbc,constant", "days.test.limit=1", "days.start_step=120", "days.n_steps=12", "progress=false",
-           "baseline=false", f"mlflow.tracking_uri={store}", f"hydra.sweep.dir={tmp_path}/sweep"]
-    out = subprocess.run(cmd, capture_output=True, text=True, cwd=work, env=env, timeout=240)
+           "baseline=false", f"hydra.sweep.dir={tmp_path}/sweep"]
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=launch, timeout=240,
+                         env={**env, "MLFLOW_TRACKING_URI": "sqlite:///store/mlflow.db"})
     log = out.stdout + out.stderr
     assert out.returncode == 0, log[-3000:]
     assert f"Connecting to existing Ray cluster at address: {address}" in log  # not a Ray of its own
@@ -118,7 +123,7 @@ def test_multirun_attaches_to_a_running_cluster(ray_head, tmp_path):
     assert sorted(runs["tags.controller"]) == ["constant", "rbc"] and set(runs["status"]) == {"FINISHED"}
     assert runs["metrics.test/cost_mean"].notna().all() and (runs["metrics.test/cost_mean"] > 0).all()
     assert len(list((tmp_path / "sweep").glob("[01]-*"))) == 2  # each job's Hydra output dir
-    assert not (work / "runs").exists()  # the jobs wrote only where the overrides point
+    assert not (work / "runs").exists() and not (work / "store").exists()  # only where the launch pointed
 
 
 @pytest.mark.slow

@@ -9,5 +9,10 @@ ray:
     # The launcher sets 75 MiB here when the key is absent, and ray.init refuses any value when it attaches to a
     # cluster; null lets Ray size a local object store itself and a cluster keep its own.
     object_store_memory: null
+    # The launching shell's LBCX_DATA_DIR and MLFLOW_TRACKING_URI (paths made absolute), those set, for
+    # every task: tasks otherwise run in the folder and environment `ray start` ran in.  (run.py makes a
+    # relative sqlite path given as mlflow.tracking_uri= absolute against the launch folder too.)
+    runtime_env:
+      env_vars: ${lbcx_task_env:}
   # Keyword arguments of ray.remote for each job: `+hydra.launcher.ray.remote.num_cpus=N`.
   remote: {}
