@@ -27,9 +27,11 @@ log = logging.getLogger("lbcx")
 def main(cfg: DictConfig) -> None:
     from hydra.core.hydra_config import HydraConfig
 
-    from lbcx import tracking
+    from lbcx import threads, tracking
     from lbcx.app import ConfigError, run
     from lbcx.data import DataError
+
+    threads.register_job()  # plain runs started side by side split the cores (threads=null)
 
     # The store as the launching shell named it: a relative sqlite path is the launch folder's, also in
     # a Ray task running in the folder `ray start` ran in (hydra/launcher=ray).

@@ -2,27 +2,70 @@
 
 Two jobs that each run as many threads as the machine has cores share the cores badly: OpenMP's
 threads spin while waiting for a thread the other job holds, and a DPC epoch can take many times
-its time alone (docs/decisions.md).  So each job sizes its pools to its own share.
+its time alone (docs/decisions.md).  So each job sizes its pools to its own share: a launcher's
+(joblib, Ray) says it through ``OMP_NUM_THREADS``; plain ``run.py`` processes started side by side,
+as from two terminals, find each other through :func:`register_job`'s lock files and split the cores,
+and a job sized automatically takes its new share (:func:`rebalance`) as others start and end.
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
+import tempfile
+from pathlib import Path
+from typing import IO
 
 #: ``OMP_NUM_THREADS`` as the launcher left it, before :func:`use_threads` set it for this job's children.
 _LAUNCHER_THREADS = os.environ.get("OMP_NUM_THREADS", "")
 #: The threads :func:`use_threads` gave this job (None: not called yet).
 _job_threads: int | None = None
+#: Whether this job's threads follow its share (``threads`` left at null), see :func:`rebalance`.
+_auto = False
+
+
+#: Where this user's running ``run.py`` processes each hold a locked file (:func:`register_job`).
+JOBS_DIR = Path(tempfile.gettempdir()) / f"lbcx-jobs-{os.getuid()}"
+_registration: IO[str] | None = None
+
+
+def register_job() -> None:
+    """Count this process among the running jobs until it exits: a file in :data:`JOBS_DIR` it holds
+    locked (the lock goes with the process, however it ends)."""
+    global _registration
+    if _registration is not None:
+        return
+    JOBS_DIR.mkdir(parents=True, exist_ok=True)
+    f = open(JOBS_DIR / str(os.getpid()), "w")  # noqa: SIM115  held open for the process's lifetime
+    fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    _registration = f
+
+
+def running_jobs() -> int:
+    """The registered jobs still running (at least 1); files of jobs that have exited are removed."""
+    n = 0
+    for path in JOBS_DIR.glob("*") if JOBS_DIR.is_dir() else ():
+        try:
+            with open(path) as f:
+                fcntl.flock(f, fcntl.LOCK_SH | fcntl.LOCK_NB)  # acquired: nobody holds it any more
+            path.unlink(missing_ok=True)
+        except BlockingIOError:
+            n += 1
+        except OSError:  # removed meanwhile
+            continue
+    return max(n, 1)
 
 
 def cores_given() -> int:
     """The cores this process was given: ``OMP_NUM_THREADS`` where a launcher set it (joblib's loky
     workers: the machine's cores over ``n_jobs``; Ray tasks: their ``num_cpus``), else the CPUs it
-    may run on (its affinity mask: ``taskset``, a container's cpuset).  Read as the process started,
-    so a job's own ``threads`` never becomes the next job's share in the same process."""
+    may run on (its affinity mask: ``taskset``, a container's cpuset) over the registered jobs
+    running now (:func:`running_jobs`).  The launcher's share is read as the process started, so a
+    job's own ``threads`` never becomes the next job's share in the same process."""
     if _LAUNCHER_THREADS.isdigit() and int(_LAUNCHER_THREADS) > 0:
         return int(_LAUNCHER_THREADS)
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return max(1, cpus // running_jobs())
 
 
 def use_threads(threads: int | None) -> int:
@@ -31,13 +74,22 @@ def use_threads(threads: int | None) -> int:
     import threadpoolctl
     import torch
 
-    global _job_threads
+    global _job_threads, _auto
     n = threads or cores_given()
     torch.set_num_threads(n)
     threadpoolctl.threadpool_limits(n)
     os.environ["OMP_NUM_THREADS"] = str(n)
-    _job_threads = n
+    _job_threads, _auto = n, threads is None
     return n
+
+
+def rebalance() -> int:
+    """Resize the pools of a job sized automatically to its share now (:func:`cores_given`): a run
+    that started alone drops to its half when a second plain run starts, and takes the cores back
+    when it ends.  Called between epochs; a job given ``threads`` keeps them."""
+    if _auto and cores_given() != _job_threads:
+        use_threads(None)
+    return _job_threads or cores_given()
 
 
 def per_worker(workers: int) -> int:

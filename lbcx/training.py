@@ -30,6 +30,8 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from lbcx import threads
+
 log = logging.getLogger(__name__)
 
 
@@ -64,6 +66,7 @@ def train(learner: Trainable, epoch_fn: Callable[[int, np.random.Generator], lis
     wall0 = time.perf_counter() - (learner.history[-1]["wall_s"] if learner.history else 0.0)
     bar = tqdm(range(start, epochs), desc=desc, disable=not progress, leave=False)
     for epoch in bar:
+        threads.rebalance()  # another job may have started or ended: this one's share of the cores
         # One generator per epoch, from the seed and the epoch alone: a run resumed at epoch e draws
         # the shuffles the uninterrupted run drew there, so it computes the same curve (one generator
         # for the run, reseeded at the resume, drew others: the config hash leaves resume_from out).
