@@ -34,10 +34,11 @@ MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   1% of MPC K=48, >= 15% below MPC K=12; K=48: peak memory <= 8 GB); ``--seeds N`` as for
   ``dpc``.
 * ``parallel``: a DPC run alone (TOU K=3, ``--parallel-epochs`` epochs) beside a two-job grid of
-  the same runs (``run.py -m seed=...``, the default launcher), and that grid with each job forced to
-  as many threads as the machine has cores: wall time of each command, training seconds per epoch
-  of each run, and the grid's wall time over the run's alone (target: <= 1.25), interleaved
-  ``--repeats`` times.
+  the same runs (``run.py -m seed=...``, the default launcher), two plain runs started side by side
+  as from two terminals (together, and the second 10 s later), and the grid with each job forced to
+  as many threads as the machine has cores: wall time of each command (of the longer run, side by
+  side), training seconds per epoch of each run, and the wall time over the run's alone (target:
+  <= 1.25), interleaved ``--repeats`` times.
 * ``rlc``: env steps per second of one environment alone, of the trainer's batch of days alone, of
   RLlib's sampling and of PPO end to end (target: >= 5,000), interleaved; then PPO on TOU K=3 with
   the trainer's defaults (budget, plateau stop), tested once on August with the policy best on the
@@ -265,14 +266,30 @@ def over_seeds(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> list[dict[s
     return [summary]
 
 
-def _run_py(args: list[str], store: str) -> float:
-    """Wall seconds of one ``run.py`` command into ``store``."""
-    tic = time.perf_counter()
+def _run_py(args: list[str], store: str, side_by_side: int = 1, stagger_s: float = 0.0) -> float:
+    """Wall seconds of one ``run.py`` command into ``store``; with ``side_by_side`` copies started
+    ``stagger_s`` apart, as from separate terminals (each its own run dir and the next seed), the
+    longest of their own wall times."""
     flags = [a for a in args if a.startswith("-")]  # Hydra's flags before the overrides
     overrides = [a for a in args if not a.startswith("-")]
-    subprocess.run([sys.executable, "run.py", *flags, *overrides, f"mlflow.tracking_uri={store}"], cwd=ROOT, check=True,
-                   stdout=subprocess.DEVNULL, env={**os.environ, "MPLBACKEND": "Agg"})
-    return time.perf_counter() - tic
+    procs: dict[subprocess.Popen, float] = {}
+    for i in range(side_by_side):
+        if i:
+            time.sleep(stagger_s)
+        own = [f"{a}-{i}" if a.startswith("hydra.run.dir=") else f"seed={int(a[5:]) + i}" if a.startswith("seed=")
+               else a for a in overrides] if i else overrides
+        cmd = [sys.executable, "run.py", *flags, *own, f"mlflow.tracking_uri={store}"]
+        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, env={**os.environ, "MPLBACKEND": "Agg"})
+        procs[proc] = time.perf_counter()
+    walls: dict[subprocess.Popen, float] = {}
+    while len(walls) < len(procs):
+        for p, started in procs.items():
+            if p not in walls and p.poll() is not None:
+                if p.returncode:
+                    raise subprocess.CalledProcessError(p.returncode, p.args)
+                walls[p] = time.perf_counter() - started
+        time.sleep(0.05)
+    return max(walls.values())
 
 
 def bench_parallel(epochs: int = 6, repeats: int = 1) -> list[dict[str, Any]]:
@@ -281,19 +298,22 @@ def bench_parallel(epochs: int = 6, repeats: int = 1) -> list[dict[str, Any]]:
 
     dpc = ["controller=dpc", "program=tou", "lookahead=3", f"trainer.epochs={epochs}", "progress=false",
            "force=true", "trainer.val_every=1000"]
-    variants = {"one run alone": ["seed=0"],
-                "two-job grid": ["-m", "seed=1,2"],
-                "two-job grid, threads = cores": ["-m", "seed=1,2", f"threads={os.cpu_count()}"]}
+    #: name: (overrides, runs started side by side, seconds between their starts)
+    variants = {"one run alone": (["seed=0"], 1, 0.0),
+                "two-job grid": (["-m", "seed=1,2"], 1, 0.0),
+                "two plain runs side by side": (["seed=3"], 2, 0.0),
+                "two plain runs, the second 10 s later": (["seed=5"], 2, 10.0),
+                "two-job grid, threads = cores": (["-m", "seed=1,2", f"threads={os.cpu_count()}"], 1, 0.0)}
     rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as tmp:
         store = f"sqlite:///{tmp}/mlflow.db"
         _run_py(["controller=opt", "program=tou", "progress=false"], store)  # the baseline, outside the timings
         mlflow.set_tracking_uri(store)
         for rep in range(repeats):
-            for name, extra in variants.items():
+            for name, (extra, side_by_side, stagger_s) in variants.items():
                 since = int(time.time() * 1000)
                 wall = _run_py([*dpc, *extra, f"hydra.sweep.dir={tmp}/sweep{rep}-{len(rows)}",
-                                f"hydra.run.dir={tmp}/run{rep}-{len(rows)}"], store)
+                                f"hydra.run.dir={tmp}/run{rep}-{len(rows)}"], store, side_by_side, stagger_s)
                 runs = mlflow.search_runs(experiment_names=["lbcx-tou"],
                                           filter_string=f"tags.controller = 'dpc' and attributes.start_time >= {since}")
                 per_epoch = sorted(float(t) / epochs for t in runs["metrics.train/time_s"])
@@ -302,7 +322,7 @@ def bench_parallel(epochs: int = 6, repeats: int = 1) -> list[dict[str, Any]]:
     alone = {r["repeat"]: r["wall_s"] for r in rows if r["variant"] == "one run alone"}
     for r in rows:
         r["wall_over_alone"] = round(r["wall_s"] / alone[r["repeat"]], 2)
-        r["target_wall_over_alone"] = 1.25 if r["variant"] == "two-job grid" else float("nan")
+        r["target_wall_over_alone"] = float("nan") if "threads = cores" in r["variant"] else 1.25
     return rows
 
 
