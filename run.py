@@ -47,7 +47,7 @@ def main(cfg: DictConfig) -> None:
         import pandas as pd
 
         with pd.option_context("display.width", 160, "display.max_columns", 20):
-            print(table.drop(columns="run_id").round(4).to_string(index=False))
+            print(table.drop(columns="run_id").round(4).to_string(index=False, na_rep=""))
 
 
 if __name__ == "__main__":

@@ -43,7 +43,7 @@ from lbcx.identify import Fit, Trajectories, save_model
 from lbcx.identify.protocol import Exact, Source
 from lbcx.metrics import daily_kpis, solver_metrics
 from lbcx.plant import EXACT, Sensors
-from lbcx.plots import fig_hottest_day, headless, save
+from lbcx.plots import K_FREE, fig_hottest_day, headless, save
 from lbcx.programs import Program
 from lbcx.scenario import Scenario, make_scenario
 from lbcx.simulate import Rollout, simulate
@@ -431,14 +431,29 @@ def resolved(exp: Experiment, controller_cfg: DictConfig) -> tuple[dict[str, Any
     return full, inputs, tracking.config_hash(full, inputs)
 
 
+def run_name(cfg: DictConfig, controller_cfg: DictConfig) -> str:
+    """The run's name in the MLflow UI: controller, program, K (for a controller that looks ahead),
+    seed (for one that takes a seed: the learners), then what differs from the paper's setting (condition, plant
+    seed of a perturbed plant, model source), e.g. ``dpc-tou-K3-s1-mismatch_mid-p2``."""
+    name = controller_cfg.name
+    parts = [name, cfg.program.name, *([] if name in K_FREE else [f"K{cfg.lookahead}"]),
+             *([f"s{cfg.seed}"] if "seed" in controller_cfg else [])]  # a controller that takes a seed
+    if cfg.condition != "perfect":
+        parts.append(cfg.condition)
+    if "seed" in cfg.plant:
+        parts.append(f"p{cfg.plant.seed}")
+    if cfg.model.name != "exact":
+        parts.append(cfg.model.name)
+    return "-".join(str(p) for p in parts)
+
+
 def decide(exp: Experiment, controller_cfg: DictConfig, key: str,
            keyed: tuple[dict[str, Any], dict[str, str], str]) -> Job:
     """From the run's :func:`resolved` config, input digests and key, find a FINISHED run to skip for, or
     an interrupted learner to resume (a killed one, left RUNNING, is marked KILLED)."""
     cfg = exp.cfg
     full, inputs, h = keyed
-    job = Job(controller_cfg.name, f"{controller_cfg.name}-{cfg.program.name}-K{cfg.lookahead}", controller_cfg,
-              full, inputs, h)
+    job = Job(controller_cfg.name, run_name(cfg, controller_cfg), controller_cfg, full, inputs, h)
     prev = tracking.previous_runs(h)
     done = prev[prev["status"] == "FINISHED"] if len(prev) else prev
     if len(done) and not cfg.force:
@@ -551,9 +566,10 @@ def fit(exp: Experiment, controller: Any) -> dict[str, float]:
     test days: they are touched once, by :func:`evaluate`); its seconds (``train/time_s``) and, for a
     learner that trained (rather than loaded a checkpoint), the peak resident memory of the training
     process (``train/peak_rss_gb``, :mod:`lbcx.memory`; RLlib's env runners not counted) and what the
-    learner reports of its curve (``train_summary``: e.g. RLC's env steps per second)."""
+    learner reports of its curve (``train_summary``: e.g. RLC's env steps per second).  A controller
+    that does not train logs no training time (Table 2 leaves its cell blank)."""
     if not hasattr(controller, "fit"):
-        return {"train/time_s": 0.0}
+        return {}
     memory.reset_peak()
     tic = time.perf_counter()
     controller.fit(exp.scenario("train"), tracking.mlflow, val=exp.scenario("val"))
@@ -587,6 +603,7 @@ def log_results(job: Job, controller: Any, rollout: Rollout, daily: pd.DataFrame
 
 def summary(run_id: str, cfg: DictConfig, name: str, rel: float, means: dict[str, float],
             **extra: Any) -> dict[str, Any]:
-    """The row of a run in the table :func:`run` returns."""
-    return {"run_id": run_id, "controller": name, "program": cfg.program.name, "lookahead": cfg.lookahead,
+    """The row of a run in the table :func:`run` returns (no lookahead for a controller that has none)."""
+    return {"run_id": run_id, "controller": name, "program": cfg.program.name,
+            "lookahead": pd.NA if name in K_FREE else cfg.lookahead,
             "rel_error_vs_opt": rel, **extra, **{f"{k}_mean": v for k, v in means.items()}}

@@ -118,9 +118,25 @@ def _runs(uri, program="tou"):
     return mlflow.search_runs(experiment_names=[f"lbcx-{program}"])
 
 
+def test_run_names_tell_the_cells_and_seeds_apart():
+    """The UI's run name: a seed for a learner, the condition, building and model source where they are
+    not the paper's; no K for a controller that does not look ahead."""
+    from lbcx.app import run_name
+
+    cases = {("controller=dpc", "lookahead=3", "seed=1", "+condition=mismatch_mid", "plant.seed=2"):
+             "dpc-tou-K3-s1-mismatch_mid-p2",
+             ("controller=mpc", "lookahead=48", "model=oracle", "program=pc"): "mpc-pc-K48-oracle",
+             ("controller=rbc", "seed=3", "+condition=noise_mid"): "rbc-tou-noise_mid",
+             ("controller=opt", "lookahead=6"): "opt-tou"}
+    for overrides, name in cases.items():
+        cfg = cfg_of(*overrides)
+        assert run_name(cfg, cfg.controller) == name, overrides
+
+
 def test_run_logs_everything_and_reuses_the_baseline(store):
     table = run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}"))
     assert list(table["controller"]) == ["opt", "rbc"]  # the missing OPT baseline came first
+    assert table["lookahead"].isna().all()  # neither looks ahead: no K in their rows
     runs = _runs(store)
     assert set(runs["status"]) == {"FINISHED"} and len(runs) == 2
     rbc = runs[runs["tags.controller"] == "rbc"].iloc[0]
@@ -128,7 +144,8 @@ def test_run_logs_everything_and_reuses_the_baseline(store):
     for m in ("cost_mean", "rel_error_vs_opt", "energy_kwh_mean", "discomfort_kh_mean", "peak_kw_mean",
               "time_per_day_s"):
         assert f"metrics.test/{m}" in runs and rbc[f"metrics.test/{m}"] == rbc[f"metrics.test/{m}"]
-    assert "metrics.train/time_s" in runs
+    assert opt["metrics.train/time_s"] != opt["metrics.train/time_s"]  # OPT does not train: no training time
+    assert rbc["metrics.train/time_s"] >= 0
     rel = (rbc["metrics.test/cost_mean"] - opt["metrics.test/cost_mean"]) / opt["metrics.test/cost_mean"]
     assert rbc["metrics.test/rel_error_vs_opt"] == pytest.approx(rel)
     assert rel > 0  # OPT is no worse than RBC

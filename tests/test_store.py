@@ -33,7 +33,7 @@ def test_plain_runs_and_a_multirun_started_together_into_a_new_store_all_finish(
     rows = con.execute("select r.name, r.status, m.value from runs r join latest_metrics m "
                        "on m.run_uuid = r.run_uuid and m.key = 'test/cost_mean'").fetchall()
     names = sorted(name for name, _, _ in rows)
-    assert names == ["constant-tou-K12", "opt-tou-K12", *["rbc-tou-K12"] * 3], rows
+    assert names == ["constant-tou", "opt-tou", *["rbc-tou"] * 3], rows  # none looks ahead or takes a seed
     assert {status for _, status, _ in rows} == {"FINISHED"}
     mode = con.execute("pragma journal_mode").fetchone()[0]
     assert mode == "wal"
