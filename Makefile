@@ -3,7 +3,7 @@ PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: install test test-quick lint bench rbc-search tables figures report identify clean
+.PHONY: install test test-quick lint bench rbc-search tables figures report ui identify clean
 
 install: $(BIN)/python
 	$(BIN)/pip install --quiet --upgrade pip
@@ -35,6 +35,7 @@ rbc-search:
 # The paper's tables and figures from the MLflow store (STORE=..., default the embedded one) into OUT=runs/reports/.
 STORE ?= sqlite:///runs/mlflow.db
 OUT ?= runs/reports
+PORT ?= 5000
 tables:
 	$(BIN)/python -m lbcx.cli.reports tables --store $(STORE) --out $(OUT)
 
@@ -43,6 +44,10 @@ figures:
 
 report:
 	$(BIN)/python -m lbcx.cli.reports report --store $(STORE) --out $(OUT)
+
+# MLflow's UI on STORE; prints the address of each experiment's runs table first.  PORT=5000.
+ui:
+	$(BIN)/python -m lbcx.cli.ui --store $(STORE) --port $(PORT)
 
 # Identify the building's ROM from operating data: DATA=<run id in STORE, or a CSV/parquet trajectory table>,
 # into MODEL=runs/identified.yaml (and its figure); then `python run.py building.model=$(MODEL)`.

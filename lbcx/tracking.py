@@ -227,16 +227,31 @@ def init_store(uri: str) -> None:
         mlflow.MlflowClient().search_experiments(max_results=1)
 
 
+def experiment_tags(cfg: DictConfig) -> dict[str, str]:
+    """An lbcx experiment's tags: MLflow's UI opens it on its runs table (an experiment of model
+    development, not MLflow 3's GenAI pages), under a description of what its runs are."""
+    return {"mlflow.experimentKind": "custom_model_development",
+            "mlflow.note.content": f"lbcx: building-HVAC controllers on the five-zone small office under the "
+                                   f"{cfg.program.name.upper()} demand-response program. One run per controller, "
+                                   "lookahead K, seed and condition (the run name says which); "
+                                   "test/rel_error_vs_opt is its cost on the test days over OPT's on the same "
+                                   "days. `make report` compares the cells with their intervals."}
+
+
 def setup(cfg: DictConfig) -> None:
-    """Open the store (created once, whoever comes first); artifacts of an embedded sqlite store live
-    beside it (``runs/artifacts``)."""
+    """Open the store (created once, whoever comes first) and the run's experiment, tagged
+    (:func:`experiment_tags`); artifacts of an embedded sqlite store live beside it (``runs/artifacts``)."""
     uri, name = cfg.mlflow.tracking_uri, cfg.mlflow.experiment
     init_store(uri)
     db = _sqlite_file(uri)
+    tags = experiment_tags(cfg)
     if db is not None and mlflow.get_experiment_by_name(name) is None:
         with contextlib.suppress(mlflow.exceptions.MlflowException):  # created meanwhile by a parallel job
-            mlflow.create_experiment(name, artifact_location=(db.parent / "artifacts" / name).as_uri())
-    mlflow.set_experiment(name)
+            mlflow.create_experiment(name, artifact_location=(db.parent / "artifacts" / name).as_uri(), tags=tags)
+    experiment = mlflow.set_experiment(name)
+    for k, v in tags.items():  # an experiment made by an older lbcx, or by another client
+        if experiment.tags.get(k) != v:
+            mlflow.MlflowClient().set_experiment_tag(experiment.experiment_id, k, v)
 
 
 def find_baseline(key: str) -> float | None:

@@ -155,6 +155,13 @@ def test_run_logs_everything_and_reuses_the_baseline(store):
     assert (Path(store.removeprefix("sqlite:///")).parent / "artifacts" / "lbcx-tou").is_dir()
     assert not Path("mlruns").exists()  # nothing lands outside the store's folder
     assert {"config.yaml", "daily.csv", "trajectories.parquet", "hottest_day.png"} <= arts
+    experiment = mlflow.get_experiment_by_name("lbcx-tou")  # the UI opens it on its runs table, described
+    assert experiment.tags["mlflow.experimentKind"] == "custom_model_development"
+    assert "TOU demand-response program" in experiment.tags["mlflow.note.content"]
+    from lbcx.cli.ui import runs_pages  # what `make ui` prints before serving
+
+    assert runs_pages(store, "127.0.0.1", 5000) == {
+        "lbcx-tou": f"http://127.0.0.1:5000/#/experiments/{experiment.experiment_id}/runs"}
     # A second run finds the OPT baseline in the store instead of recomputing it.
     table2 = run(cfg_of(*SHORT, f"mlflow.tracking_uri={store}", "controller=constant"))
     assert list(table2["controller"]) == ["constant"]
