@@ -52,11 +52,23 @@ def legend_below(ax, handles: list | None = None, labels: list[str] | None = Non
         ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=ncol, frameon=False)
 
 
+#: Figure 7's axis turns symmetric-log where an error reaches beyond this, linear within SYMLOG_LINEAR.
+SYMLOG_BEYOND = 0.5
+SYMLOG_LINEAR = 0.05
+
+
+def seed_values(joined: object) -> list[float]:
+    """The seeds' errors of a ``rel_by_seed`` cell ("0.021,0.034"; empty or NaN: none)."""
+    return [float(v) for v in str(joined).split(",") if v.strip() not in ("", "nan")] if joined == joined else []
+
+
 def fig_rel_error(rel: pd.DataFrame):
     """Figure 7: relative error vs OPT against the lookahead, a panel per program.  K-dependent controllers
     are lines, each with its own colour, marker and line style; K-free ones (OPT at 0, RBC, ...) horizontal
-    levels; every one named in the panel's legend.  With ``rel_low``/``rel_high`` (the 95% interval over
-    seeds), a shaded band around each."""
+    levels; every one named in the panel's legend.  The line is the mean over seeds; with ``rel_by_seed``,
+    each seed's error is a small dot beside it (the intervals are in the tables: a t band over two
+    seeds can span the figure).  A panel whose errors reach beyond ``SYMLOG_BEYOND`` gets a symmetric log
+    axis (linear within ``SYMLOG_LINEAR`` of zero), so one controller far off leaves the others readable."""
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(PROGRAMS), figsize=(14, 4.8))
@@ -67,13 +79,9 @@ def fig_rel_error(rel: pd.DataFrame):
         for c in names:
             color = f"C{(ORDER.index(c) if c in ORDER else len(ORDER) + names.index(c)) % 10}"
             rows = d[d["controller"] == c]
-            banded = "rel_low" in rows and rows["rel_low"].notna().any()  # a 95% interval over seeds
             if c in K_FREE:
                 ax.axhline(float(rows["rel_error_vs_opt"].iloc[0]), color=color, ls=LEVELS[n_free % len(LEVELS)],
                            lw=1.5, label=c)
-                if banded:
-                    ax.axhspan(float(rows["rel_low"].iloc[0]), float(rows["rel_high"].iloc[0]), color=color,
-                               alpha=0.12, lw=0)
                 n_free += 1
             else:
                 rows = rows.sort_values("lookahead")
@@ -81,10 +89,14 @@ def fig_rel_error(rel: pd.DataFrame):
                 ax.plot(ks, rows["rel_error_vs_opt"].to_numpy(), color=color,
                         marker=MARKERS[n_k % len(MARKERS)], ls=LINESTYLES[n_k % len(LINESTYLES)], mfc="none",
                         ms=MARKER_SIZES[n_k % len(MARKER_SIZES)], mew=1.5, label=c)
-                if banded:
-                    ax.fill_between(ks, rows["rel_low"].to_numpy(float), rows["rel_high"].to_numpy(float),
-                                    color=color, alpha=0.15, lw=0)
+                for k, seeds in zip(ks, rows.get("rel_by_seed", [""] * len(rows)), strict=True):
+                    ys = seed_values(seeds)
+                    if len(ys) > 1:
+                        ax.scatter([k] * len(ys), ys, s=9, color=color, alpha=0.6, lw=0, zorder=3)
                 n_k += 1
+        values = [*d["rel_error_vs_opt"], *(v for x in d.get("rel_by_seed", ()) for v in seed_values(x))]
+        if values and max(abs(v) for v in values) > SYMLOG_BEYOND:
+            ax.set_yscale("symlog", linthresh=SYMLOG_LINEAR)
         ks = sorted(int(k) for k in d["lookahead"].dropna().unique())
         ax.set_xticks(ks)  # the lookaheads run (none: only K-free levels, whose x means nothing)
         if not names:

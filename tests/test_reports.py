@@ -197,6 +197,27 @@ def test_fig7_shows_and_names_every_controller(tmp_path, monkeypatch):
     assert _legends_clear_of_data(fig) == []
 
 
+def test_fig7_stays_readable_when_one_controller_is_far_off(tmp_path, monkeypatch):
+    """Two RLC seeds at +200% and +230% beside DPC's +2% and +3%: each seed a dot beside its cell's mean, no
+    t band (over two seeds it spans the figure), and a symmetric log axis so DPC is not flattened onto 0."""
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    _fake_run("tou", "opt", 3, "s", 800.0)
+    for seed, (rlc, dpc) in enumerate(((2.0, 0.02), (2.3, 0.03))):
+        _fake_run("tou", "rlc", 3, "s", 800.0 * (1 + rlc), rel=rlc, seed=seed)
+        _fake_run("tou", "dpc", 3, "s", 800.0 * (1 + dpc), rel=dpc, seed=seed)
+    saved = _saved_figures(monkeypatch)
+    figures(load_runs(store), tmp_path / "f")
+    tou = next(ax for ax in saved["fig7_rel_error_vs_lookahead.png"].axes if ax.get_title() == "TOU")
+    assert tou.get_yscale() == "symlog"
+    dots = sorted(tuple(xy) for c in tou.collections for xy in c.get_offsets())
+    assert [x for x, _ in dots] == [3] * 4 and [y for _, y in dots] == pytest.approx([0.02, 0.03, 2.0, 2.3])
+    lines = {ln.get_label(): ln for ln in tou.get_lines()}
+    assert list(lines["rlc"].get_ydata()) == pytest.approx([2.15]) and list(lines["dpc"].get_ydata()) == [0.025]
+    rtp = next(ax for ax in saved["fig7_rel_error_vs_lookahead.png"].axes if ax.get_title() == "RTP")
+    assert rtp.get_yscale() == "linear"
+
+
 def _day_artifacts(folder: Path, limit: bool) -> Path:
     """daily.csv and trajectories.parquet of two 12-step days, the second the hotter."""
     folder.mkdir(parents=True)

@@ -179,7 +179,8 @@ def metric(runs: pd.DataFrame, name: str) -> pd.Series:
 
 def table_rel_error(runs: pd.DataFrame) -> pd.DataFrame:
     """Relative error vs OPT per program, controller and lookahead (Figure 7's numbers): the mean over
-    the cell's seeds, its 95% interval (``rel_low``, ``rel_high``; none for one seed) and ``seeds``;
+    the cell's seeds, its 95% interval (``rel_low``, ``rel_high``; none for one seed), ``seeds`` and each
+    seed's error (``rel_by_seed``, comma-separated);
     ``run_id`` is the newest seed's run, ``run_ids`` all of them."""
     per_run = runs[["program", "controller", "lookahead", "run_id"]].assign(
         rel=metric(runs, "test/rel_error_vs_opt").to_numpy(), cost=metric(runs, "test/cost_mean").to_numpy(),
@@ -189,11 +190,12 @@ def table_rel_error(runs: pd.DataFrame) -> pd.DataFrame:
         mean, low, high, n = seed_interval(g["rel"])
         rows.append({"program": prog, "controller": ctrl, "lookahead": k, "rel_error_vs_opt": mean,
                      "rel_low": low, "rel_high": high, "seeds": n,
+                     "rel_by_seed": ",".join(f"{v:.6g}" for v in g["rel"].dropna()),
                      "rel_error (95% CI over seeds)": fmt(mean, low, high, 4), "cost_mean": g["cost"].mean(),
                      "time_per_day_s": g["tpd"].mean(), "run_id": g["run_id"].iloc[0],
                      "run_ids": ",".join(g["run_id"])})
     out = pd.DataFrame(rows, columns=["program", "controller", "lookahead", "rel_error_vs_opt", "rel_low", "rel_high",
-                                      "seeds", "rel_error (95% CI over seeds)", "cost_mean", "time_per_day_s",
-                                      "run_id", "run_ids"])
+                                      "seeds", "rel_by_seed", "rel_error (95% CI over seeds)", "cost_mean",
+                                      "time_per_day_s", "run_id", "run_ids"])
     out["lookahead"] = out["lookahead"].astype("Int64")
     return out.reset_index(drop=True)
