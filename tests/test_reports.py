@@ -298,6 +298,32 @@ def test_tables_carry_intervals_over_seeds_and_paired_days(tmp_path, monkeypatch
     assert "0.0200 [-0.0048, 0.0448]" in (tmp_path / "out" / "rel_error.md").read_text()
 
 
+def test_claims_check_rlc_and_the_best_of_each_kind(tmp_path, monkeypatch):
+    """Every kind on TOU, each dearer than OPT by its own ratio on every day: RLC-3 at +6% is within the
+    paper's 10% and below MPC-3 and MPC-C-3; DPC is the best kind; RTP has no runs: not enough runs."""
+    monkeypatch.chdir(tmp_path)
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    opt = [800.0, 900.0, 1000.0, 1100.0, 1200.0]
+    _fake_run("tou", "opt", 3, "k", 1000.0, 0.0, _daily(tmp_path / "opt", opt))
+    ratios = {("mpc", 3): 0.10, ("mpc", 48): 0.04, ("mpcc", 3): 0.08, ("mpccl", 12): 0.05, ("dpc", 3): 0.02,
+              ("rlc", 3): 0.06}
+    for (c, k), rel in ratios.items():
+        _fake_run("tou", c, k, "k", 1000.0 * (1 + rel), rel, _daily(tmp_path / f"{c}{k}", [x * (1 + rel) for x in opt]),
+                  tags={"val_days": "2020-07-25..2020-07-31 (7)"} if c in ("mpccl", "dpc", "rlc") else None)
+    claims = tables(load_runs(store), tmp_path / "out")["paper_claims"].set_index("claim")
+    verdict = claims["this store"]
+    assert verdict["RLC-3 is near OPT on TOU (within 10%; the paper: +10.1%)."] == "reproduced"
+    rlc = "RLC, the one controller without a model, beats MPC and MPC-C at the short lookahead (K=3)."
+    assert verdict[rlc] == "reproduced"
+    assert "TOU RLC-3 vs MPC-3 -0.036" in claims.loc[rlc, "evidence (95% intervals)"]  # 1.06 / 1.10 - 1
+    tou = "DPC is the best of its kind on TOU (Figure 8)."
+    assert verdict[tou] == "reproduced"
+    assert claims.loc[tou, "evidence (95% intervals)"].startswith(
+        "TOU best of each kind: dpc-3 +2.0%, mpc-48 +4.0%, mpccl-12 +5.0%, rlc-3 +6.0%, mpcc-3 +8.0%")
+    assert verdict["DPC and MPC are the two best kinds on RTP (Figure 8)."] == "not enough runs"
+
+
 def test_runs_under_a_robustness_condition_stay_out_of_the_paper_tables(tmp_path, monkeypatch):
     """A noisy-forecast MPC run shares the paper cell's baseline key; the tables keep the perfect one."""
     monkeypatch.chdir(tmp_path)

@@ -188,9 +188,48 @@ def _hottest_pc_days(rel: pd.DataFrame, daily: dict[Cell, pd.DataFrame]) -> tupl
     return ("reproduced" if all(verdicts) else "not reproduced"), "; ".join(parts)
 
 
+def _best_of_kind(program: str, top: tuple[str, ...]):
+    """The paper's best-of-kind ranking (Figure 8): ``top`` are the kinds it names best on ``program``;
+    reproduced when this store's best cells of those kinds are its best ones too."""
+    kinds = ("mpc", "mpcc", "mpccl", "dpc", "rlc")
+
+    def check(rel: pd.DataFrame, daily: dict[Cell, pd.DataFrame]) -> tuple[str, str]:
+        r = rel[(rel["program"] == program) & rel["controller"].isin(kinds)].dropna(subset=["rel_error_vs_opt"])
+        best = r.loc[r.groupby("controller")["rel_error_vs_opt"].idxmin()].sort_values("rel_error_vs_opt")
+        if len(best) < len(kinds):
+            return "not enough runs", f"needs every kind on {program.upper()} (have {sorted(best['controller'])})"
+        ranked = [(c, k) for c, k in zip(best["controller"], best["lookahead"], strict=True)]
+        text = ", ".join(f"{cell_label(c, k)} {v:+.1%}" for (c, k), v in zip(ranked, best["rel_error_vs_opt"],
+                                                                               strict=True))
+        v = _pair(daily, program, ranked[len(top) - 1], ranked[len(top)])
+        gap = f"; {cell_label(*ranked[len(top) - 1])} vs {cell_label(*ranked[len(top)])} {fmt(*v[:3], 3)}" if v else ""
+        verdict = "reproduced" if {c for c, _ in ranked[:len(top)]} == set(top) else "not reproduced"
+        return verdict, f"{program.upper()} best of each kind: {text}{gap}"
+    return check
+
+
+def _rlc_beats_short_mpc(rel: pd.DataFrame, daily: dict[Cell, pd.DataFrame]) -> tuple[str, str]:
+    parts, verdicts = [], []
+    for p in PROGRAMS:
+        for other in ("mpc", "mpcc"):
+            v = _pair(daily, p, ("rlc", 3), (other, 3))
+            if v is not None:
+                parts.append(f"{p.upper()} RLC-3 vs {other.upper()}-3 {fmt(*v[:3], 3)}")
+                verdicts.append(v[2] < 0)
+    if not verdicts:
+        return "not enough runs", "needs RLC-3 beside MPC-3 or MPC-C-3 on a program"
+    return ("reproduced" if all(verdicts) else "not reproduced"), "; ".join(parts)
+
+
 CLAIMS = (
     Claim("MPC's error falls as its lookahead grows (Figure 7).", _mpc_falls),
     Claim("DPC-3 is within a few percent (5%) of OPT on TOU.", _within_opt("dpc", 3, "tou", 0.05)),
+    Claim("RLC-3 is near OPT on TOU (within 10%; the paper: +10.1%).", _within_opt("rlc", 3, "tou", 0.10)),
+    Claim("RLC, the one controller without a model, beats MPC and MPC-C at the short lookahead (K=3).",
+          _rlc_beats_short_mpc),
+    Claim("DPC is the best of its kind on TOU (Figure 8).", _best_of_kind("tou", ("dpc",))),
+    Claim("DPC and MPC are the two best kinds on RTP (Figure 8).", _best_of_kind("rtp", ("dpc", "mpc"))),
+    Claim("MPC-C is the best of its kind on PC (Figure 8).", _best_of_kind("pc", ("mpcc",))),
     Claim("MPC-CL-12 is close to MPC-48 on TOU (no more than 2% dearer).", _mpccl_vs(48, 0.02)),
     Claim("MPC-CL-12 is well below MPC-12 on TOU (at least 10% cheaper).", _mpccl_vs(12, -0.10)),
     Claim("MPC-C beats MPC on PC.", _mpcc_beats_mpc_pc),
