@@ -31,13 +31,12 @@ def main(cfg: DictConfig) -> None:
     from lbcx.app import ConfigError, run
     from lbcx.data import DataError
 
-    threads.register_job()  # plain runs started side by side split the cores (threads=null)
-
     # The store as the launching shell named it: a relative sqlite path is the launch folder's, also in
     # a Ray task running in the folder `ray start` ran in (hydra/launcher=ray).
     cfg.mlflow.tracking_uri = tracking.absolute_store(cfg.mlflow.tracking_uri, HydraConfig.get().runtime.cwd)
     try:
-        table = run(cfg)
+        with threads.registered():  # plain runs started side by side split the cores (threads=null)
+            table = run(cfg)
     except (ConfigError, DataError) as err:
         if os.environ.get("HYDRA_FULL_ERROR") == "1":
             raise

@@ -4,15 +4,17 @@ Two jobs that each run as many threads as the machine has cores share the cores 
 threads spin while waiting for a thread the other job holds, and a DPC epoch can take many times
 its time alone (docs/decisions.md).  So each job sizes its pools to its own share: a launcher's
 (joblib, Ray) says it through ``OMP_NUM_THREADS``; plain ``run.py`` processes started side by side,
-as from two terminals, find each other through :func:`register_job`'s lock files and split the cores,
+as from two terminals, find each other through :func:`registered`'s lock files and split the cores,
 and a job sized automatically takes its new share (:func:`rebalance`) as others start and end.
 """
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
@@ -24,21 +26,31 @@ _job_threads: int | None = None
 _auto = False
 
 
-#: Where this user's running ``run.py`` processes each hold a locked file (:func:`register_job`).
+#: Where this user's running ``run.py`` jobs each hold a locked file (:func:`registered`).
 JOBS_DIR = Path(tempfile.gettempdir()) / f"lbcx-jobs-{os.getuid()}"
 _registration: IO[str] | None = None
 
 
-def register_job() -> None:
-    """Count this process among the running jobs until it exits: a file in :data:`JOBS_DIR` it holds
-    locked (the lock goes with the process, however it ends)."""
+@contextlib.contextmanager
+def registered() -> Iterator[None]:
+    """Count this process among the running jobs while the block runs: a file in :data:`JOBS_DIR` it
+    holds locked (the lock goes with the process, however it ends; a launcher's worker, which runs
+    one job after another, counts only while it runs one)."""
     global _registration
-    if _registration is not None:
+    if _registration is not None:  # a job inside a job (a multirun's basic launcher): counted once
+        yield
         return
     JOBS_DIR.mkdir(parents=True, exist_ok=True)
-    f = open(JOBS_DIR / str(os.getpid()), "w")  # noqa: SIM115  held open for the process's lifetime
+    path = JOBS_DIR / str(os.getpid())
+    f = open(path, "w")  # noqa: SIM115  held open while the job runs
     fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
     _registration = f
+    try:
+        yield
+    finally:
+        _registration = None
+        path.unlink(missing_ok=True)
+        f.close()
 
 
 def running_jobs() -> int:

@@ -322,9 +322,9 @@ def test_a_jobs_threads_do_not_leak_into_the_next_job_of_the_process(monkeypatch
 
 def test_plain_runs_side_by_side_split_the_cores(tmp_path, monkeypatch):
     """Two run.py processes started as from two terminals (no launcher's OMP_NUM_THREADS): each holds a
-    lock file while it runs, and each sizes its pools to the CPUs over the jobs running; a job sized
-    automatically takes its new share between epochs; one that has exited no longer counts, and its
-    file goes."""
+    lock file while a job runs, and each sizes its pools to the CPUs over the jobs running; a job sized
+    automatically takes its new share between epochs; one that has ended or been killed no longer
+    counts, and its file goes."""
     import torch
 
     import lbcx.threads as th
@@ -336,26 +336,25 @@ def test_plain_runs_side_by_side_split_the_cores(tmp_path, monkeypatch):
     monkeypatch.setattr(th, "_LAUNCHER_THREADS", "")
     monkeypatch.setattr(th.os, "sched_getaffinity", lambda pid: {0, 1})
     other = subprocess.Popen([sys.executable, "-c", "import sys, time; import lbcx.threads as th; "
-                              "th.JOBS_DIR = th.Path(sys.argv[1]); th.register_job(); print('held', flush=True); "
-                              "time.sleep(60)", str(tmp_path / "jobs")], stdout=subprocess.PIPE, text=True)
+                              "th.JOBS_DIR = th.Path(sys.argv[1]); job = th.registered(); job.__enter__(); "
+                              "print('held', flush=True); time.sleep(60)", str(tmp_path / "jobs")],
+                             stdout=subprocess.PIPE, text=True)
     saved = torch.get_num_threads()
     try:
         assert other.stdout.readline().strip() == "held"
         assert th.running_jobs() == 1 and th.cores_given() == 2  # this process has not registered
-        monkeypatch.setattr(th, "_registration", None)
-        th.register_job()
-        assert th.running_jobs() == 2 and th.cores_given() == 1
-        assert th.use_threads(None) == 1 and torch.get_num_threads() == 1
-        other.kill()
-        other.wait()
-        assert th.running_jobs() == 1 and sorted(p.name for p in (tmp_path / "jobs").iterdir()) == [str(os.getpid())]
-        assert th.rebalance() == 2 and torch.get_num_threads() == 2  # the other job ended: both cores
-        th.use_threads(1)
-        assert th.rebalance() == 1  # threads given: kept
+        with th.registered():
+            assert th.running_jobs() == 2 and th.cores_given() == 1
+            assert th.use_threads(None) == 1 and torch.get_num_threads() == 1
+            other.kill()
+            other.wait()
+            assert th.running_jobs() == 1 and [p.name for p in (tmp_path / "jobs").iterdir()] == [str(os.getpid())]
+            assert th.rebalance() == 2 and torch.get_num_threads() == 2  # the other job ended: both cores
+            th.use_threads(1)
+            assert th.rebalance() == 1  # threads given: kept
+        assert list((tmp_path / "jobs").iterdir()) == [] and th.running_jobs() == 1  # a finished job: gone
     finally:
         other.kill()
-        if th._registration is not None:
-            th._registration.close()
         th.use_threads(saved)
 
 
