@@ -59,7 +59,7 @@ def test_a_controller_from_one_file_and_one_yaml_runs_through_run_py(tmp_path):
     con = sqlite3.connect(tmp_path / "mlflow.db")
     rows = dict(con.execute("select r.name, m.value from runs r join latest_metrics m on m.run_uuid = r.run_uuid "
                             "and m.key = 'test/rel_error_vs_opt' where r.status = 'FINISHED'").fetchall())
-    assert set(rows) == {"opt-tou-K12", "halfflow-tou-K12"}  # scored against OPT like any controller
-    assert rows["halfflow-tou-K12"] > 0 == rows["opt-tou-K12"]
+    assert set(rows) == {"opt-tou", "halfflow-tou-K12"}  # scored against OPT like any controller
+    assert rows["halfflow-tou-K12"] > 0 == rows["opt-tou"]
     share = con.execute("select value from params where key = 'controller.share'").fetchone()[0]
     assert share == "0.25"
