@@ -83,25 +83,34 @@ def cores_given() -> int:
 def use_threads(threads: int | None) -> int:
     """Size this process's torch and BLAS/OpenMP pools to ``threads`` (None: :func:`cores_given`), and
     tell the processes it starts (``workers``, RLlib's env runners) through ``OMP_NUM_THREADS``."""
+    global _auto
+    n = threads or cores_given()
+    _size_pools(n)
+    _auto = threads is None
+    return n
+
+
+def _size_pools(n: int) -> None:
     import threadpoolctl
     import torch
 
-    global _job_threads, _auto
-    n = threads or cores_given()
+    global _job_threads
     torch.set_num_threads(n)
     threadpoolctl.threadpool_limits(n)
     os.environ["OMP_NUM_THREADS"] = str(n)
-    _job_threads, _auto = n, threads is None
-    return n
+    _job_threads = n
 
 
 def rebalance() -> int:
     """Resize the pools of a job sized automatically to its share now (:func:`cores_given`): a run
     that started alone drops to its half when a second plain run starts, and takes the cores back
     when it ends.  Called between epochs; a job given ``threads`` keeps them."""
-    if _auto and cores_given() != _job_threads:
-        use_threads(None)
-    return _job_threads or cores_given()
+    if not _auto:
+        return _job_threads or cores_given()
+    n = cores_given()
+    if n != _job_threads:
+        _size_pools(n)
+    return n
 
 
 def per_worker(workers: int) -> int:
