@@ -370,6 +370,21 @@ def test_compiled_mpc_plans_exactly_as_casadis_virtual_machine(short_tou, buildi
     assert prob.functions and all("External" in str(f) for f in prob.functions.values())
 
 
+def test_mpc_on_a_new_model_plans_on_it_without_compiling(short_tou, building, monkeypatch):
+    """with_model (an adaptive refit) plans on the new model as an MPC built on it does, on CasADi's VM:
+    a refit every night must not cost a C compile per horizon."""
+    from lbcx.plant import Perturbed
+    from lbcx.solvers import nlp
+
+    other = Perturbed(dynamics=0.1, gains=0.2, seed=1).building(building)
+    monkeypatch.setattr(nlp, "compile_functions", lambda *a: pytest.fail("compiled on a refit"))
+    refit = MPC(building).with_model(other)
+    assert refit.building is other and not refit.compile
+    got = simulate(refit, short_tou, other, lookahead=6)
+    ref = simulate(MPC(other, compile=False), short_tou, other, lookahead=6)
+    assert np.array_equal(got.u, ref.u) and np.array_equal(got.daily_cost, ref.daily_cost)
+
+
 def test_compiled_library_is_cached_and_a_missing_compiler_falls_back(tmp_path, monkeypatch, caplog):
     """The library is built once per source (a second call loads it without compiling); with no compiler or
     a failing one the functions stay on CasADi's VM, with one warning, and still evaluate the same."""

@@ -30,13 +30,13 @@ the day-ahead price, not the price it is charged.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from lbcx.building.physics import Weights
+from lbcx.building.physics import Building, Weights
 from lbcx.controllers.receding import RecedingHorizon
 from lbcx.scenario import Scenario
 from lbcx.solvers.horizon import Plan, Window
@@ -84,6 +84,12 @@ class MPC(RecedingHorizon):
         """Plan the day's last windows over ``K/2, K/4, ...`` stages (:meth:`sizes`): a solve's time
         is about linear in the stages, FATROP's and IPOPT's alike."""
         return True
+
+    def with_model(self, building: Building) -> MPC:
+        """The same MPC on another model, its NLP functions on CasADi's virtual machine: a re-identified
+        model (``model=adaptive``, every night) would otherwise cost a C compile per horizon size, tens
+        of seconds each, to save about a seventh of the solve time (docs/decisions.md)."""
+        return replace(self, building=building, compile=False)
 
     def prepare(self, K: int, has_limit: bool, weights: Weights) -> None:
         for k in self.sizes(K):
