@@ -3,7 +3,7 @@ PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: install test test-quick lint bench rbc-search tables figures report ui identify clean
+.PHONY: install test test-quick lint bench rbc-search tables figures report results ui identify clean
 
 install: $(BIN)/python
 	$(BIN)/pip install --quiet --upgrade pip
@@ -44,6 +44,12 @@ figures:
 
 report:
 	$(BIN)/python -m lbcx.cli.reports report --store $(STORE) --out $(OUT)
+
+# The report for publishing, into docs/results/ (commit it): STORE=the paper grid's store,
+# ROBUST_STORE=the robustness grid's (default: STORE).
+ROBUST_STORE ?= $(STORE)
+results:
+	$(BIN)/python -m lbcx.cli.reports results --store $(STORE) --robust-store $(ROBUST_STORE) --out docs/results
 
 # MLflow's UI on STORE; prints the address of each experiment's runs table first.  PORT=5000.
 ui:

@@ -11,10 +11,23 @@ import pandas as pd
 import pytest
 
 from lbcx.cli import robustness
-from lbcx.cli.reports import figures, missing_runs, report, tables
+from lbcx.cli.reports import figures, missing_runs, report, results, table_wall_time, tables
 from lbcx.cli.runs import load_condition_runs, load_runs
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_wall_time_sums_each_controllers_runs_and_spans_the_grid():
+    t0 = pd.Timestamp("2026-12-19 10:00")
+    runs = pd.DataFrame({"controller": ["opt", "mpc", "mpc"],
+                         "start_time": [t0, t0 + pd.Timedelta(60, "s"), t0 + pd.Timedelta(600, "s")],
+                         "end_time": [t0 + pd.Timedelta(30, "s"), t0 + pd.Timedelta(150, "s"),
+                                      t0 + pd.Timedelta(900, "s")]})
+    t = table_wall_time(runs).set_index("controller")
+    assert list(t.index) == ["opt", "mpc", "all", "first start to last end"]
+    assert t.loc["mpc", "runs"] == 2 and t.loc["mpc", "minutes"] == pytest.approx(390 / 60)
+    assert t.loc["mpc", "longest_run_s"] == 300 and t.loc["all", "minutes"] == pytest.approx(420 / 60)
+    assert t.loc["first start to last end", "minutes"] == pytest.approx(15)
 
 
 @pytest.mark.slow
@@ -56,6 +69,13 @@ def test_smoke_grid_then_report(tmp_path):
         assert name in files
     text = index.read_text()
     assert "Missing runs of the paper grid" in text and "tou/mpc/K=48" in text  # named, not dropped
+    reported = load_runs(store)
+    total = pd.read_csv(tmp_path / "reports" / "wall_time.csv").set_index("controller").loc["all"]
+    assert total["runs"] == len(reported) and total["minutes"] == pytest.approx(
+        (reported["end_time"] - reported["start_time"]).dt.total_seconds().sum() / 60)
+    published = results(store, tmp_path / "results").read_text()
+    commit = reported["tags.git_commit"].iloc[0][:10]
+    assert f"`{commit}` ({len(reported)} runs)" in published and published.count("## rel_error.md") == 1
     assert "tou/mpc/K=3" not in missing_runs(load_runs(store))
 
 

@@ -1,6 +1,7 @@
 """The paper's tables and figures, rebuilt from the MLflow store alone.
 
-    python -m lbcx.cli.reports [tables] [figures] [--store sqlite:///runs/mlflow.db] [--out runs/reports]
+    python -m lbcx.cli.reports [tables] [figures] [report] [results] [--store sqlite:///runs/mlflow.db]
+                               [--robust-store STORE] [--out runs/reports]
 
 Reads only finished runs (``mlflow.search_runs`` plus their artifacts), keeps
 the newest run per (program, controller, lookahead, seed), one cell per (program,
@@ -9,6 +10,7 @@ tables show none), and writes to ``--out``:
 
 * ``table2_time.{md,csv}``: training and per-day test time per controller and
   lookahead, per program, beside the paper's Table 2 (means over seeds);
+* ``wall_time.{md,csv}``: how long the runs took, per controller and in all;
 * ``rel_error.{md,csv}`` and ``fig7_rel_error_vs_lookahead.png``: relative
   error vs OPT against the lookahead, one panel per program (Figure 7): the mean
   over seeds, its 95% interval and the number of seeds;
@@ -107,13 +109,28 @@ def missing_runs(runs: pd.DataFrame, grid: dict[str, list[int]] | None = None) -
 
 def _write(df: pd.DataFrame, out: Path, stem: str) -> list[str]:
     """``stem.csv`` and ``stem.md``; no lookahead (K-free controllers) is an empty field in the CSV, "-" in the
-    Markdown."""
+    Markdown; other missing values blank."""
     df.to_csv(out / f"{stem}.csv", index=False)
     md = df.copy()
     if "lookahead" in md:
         md["lookahead"] = [("-" if pd.isna(k) else str(int(k))) for k in md["lookahead"]]
-    (out / f"{stem}.md").write_text(md.to_markdown(index=False, floatfmt=".4g") + "\n")
+    md = md.astype(object).where(md.notna(), None)
+    (out / f"{stem}.md").write_text(md.to_markdown(index=False, floatfmt=".4g", missingval="") + "\n")
     return [f"{stem}.md", f"{stem}.csv"]
+
+
+def table_wall_time(runs: pd.DataFrame) -> pd.DataFrame:
+    """How long the runs took, per controller: how many, minutes in all (each run from its start to its
+    end), the mean and the longest run; then every controller together, and the time from the first
+    run's start to the last one's end (which includes any pause between launches)."""
+    s = (runs["end_time"] - runs["start_time"]).dt.total_seconds()
+    rows = [{"controller": c, "runs": len(d), "minutes": d.sum() / 60, "mean_run_s": d.mean(), "longest_run_s": d.max()}
+            for c, d in s.groupby(runs["controller"], sort=False)]
+    rows.append({"controller": "all", "runs": len(s), "minutes": s.sum() / 60, "mean_run_s": s.mean(),
+                 "longest_run_s": s.max()})
+    span = (runs["end_time"].max() - runs["start_time"].min()).total_seconds()
+    rows.append({"controller": "first start to last end", "runs": len(s), "minutes": span / 60})
+    return pd.DataFrame(rows)
 
 
 def tables(runs: pd.DataFrame, out: Path) -> dict[str, pd.DataFrame]:
@@ -121,8 +138,8 @@ def tables(runs: pd.DataFrame, out: Path) -> dict[str, pd.DataFrame]:
     rel = table_rel_error(runs)
     best = table_best(rel)
     daily = daily_costs(rel)
-    result = {"table2_time": table_time(runs), "rel_error": rel, "best_of_kind": best,
-              "comparisons": table_comparisons(rel, daily)}
+    result = {"table2_time": table_time(runs), "wall_time": table_wall_time(runs), "rel_error": rel,
+              "best_of_kind": best, "comparisons": table_comparisons(rel, daily)}
     for prog in PROGRAMS:
         if (best["program"] == prog).any() and find_cell(daily, prog, "opt") is not None:
             result[f"wins_{prog}"] = table_wins(best, daily, prog)
@@ -260,6 +277,7 @@ def _fig_pc_daily(rel: pd.DataFrame):
 
 CONTEXT = {
     "table2_time.md": "Training (total) and test (per day) seconds, ours beside the paper's Table 2.",
+    "wall_time.md": "How long the reported runs took, per controller (each run from its start to its end).",
     "rel_error.md": "Relative error of the mean test cost vs OPT, per program, controller and lookahead.",
     "best_of_kind.md": "Each controller at its best lookahead, per program (Figure 8's numbers).",
     "comparisons.md": "Each cell against OPT, MPC at the same K and (MPC-CL) MPC-48: the relative difference of "
@@ -277,12 +295,13 @@ CONTEXT = {
 }
 
 
-def report(store: str, out: Path) -> Path:
-    """Tables, figures and ``index.md``."""
+def report(store: str, out: Path, robust_store: str | None = None, preamble: tuple[str, ...] = ()) -> Path:
+    """Tables, figures and ``index.md`` (``preamble``: lines after its title); the robustness section from
+    ``robust_store`` (default: ``store``)."""
     runs = load_runs(store)
     out.mkdir(parents=True, exist_ok=True)
-    lines = ["# lbcx report", "", f"Store: `{store}`; {len(runs)} finished runs (newest per program, controller, "
-             "seed and, for the controllers that use one, lookahead).", ""]
+    lines = ["# lbcx report", "", *preamble, f"Store: `{store}`; {len(runs)} finished runs (newest per program, "
+             "controller, seed and, for the controllers that use one, lookahead).", ""]
     if runs.empty:
         lines += ["No finished runs: run `python run.py -m +experiment=paper` (or `smoke`) first."]
     else:
@@ -297,10 +316,26 @@ def report(store: str, out: Path) -> Path:
     missing = missing_runs(runs) if not runs.empty else []
     lines += ["## Missing runs of the paper grid", ""]
     lines += [f"- {m}" for m in missing] or ["None."]
-    lines += ["", *_robustness(store, out)]
+    lines += ["", *_robustness(robust_store or store, out)]
     path = out / "index.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def results(store: str, out: Path, robust_store: str | None = None) -> Path:
+    """:func:`report` for publishing (``make results`` into ``docs/results/``): it says what made it -- the
+    commits the runs ran on, the stores, the day and the cores of the machine that wrote it."""
+    import datetime
+    import os
+
+    runs = load_runs(store)
+    commits = runs["tags.git_commit"].fillna("unknown").str[:10].value_counts() if len(runs) else pd.Series()
+    ran_on = ", ".join(f"`{c}` ({n} run{'s' * (n != 1)})" for c, n in commits.items()) or "none"
+    preamble = ("Generated by `make results` on " + datetime.date.today().isoformat() + f" on a machine with "
+                f"{os.cpu_count()} cores, from the store `{store}`" +
+                (f" (robustness: `{robust_store}`)" if robust_store else "") + f"; the runs ran at commit {ran_on}.",
+                "Every number and figure below is the store's, written by the make target.", "")
+    return report(store, out, robust_store, preamble)
 
 
 def _robustness(store: str, out: Path) -> list[str]:
@@ -328,8 +363,10 @@ def _entries(out: Path, context: dict[str, str]) -> list[str]:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("what", nargs="*", default=["report"], help="tables, figures or report (default)")
+    parser.add_argument("what", nargs="*", default=["report"],
+                        help="tables, figures, report (default) or results (the report, saying what made it)")
     parser.add_argument("--store", default="sqlite:///runs/mlflow.db")
+    parser.add_argument("--robust-store", default=None, help="the robustness section's store (default: --store)")
     parser.add_argument("--out", default="runs/reports")
     args = parser.parse_args(argv)
     out = Path(args.out)
@@ -339,8 +376,11 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(str(err))
     for line in runs.attrs.get("left_out", []):
         log.warning("left out of the report: %s", line)
+    if "results" in args.what:
+        print(results(args.store, out, args.robust_store))
+        return
     if "report" in args.what:
-        print(report(args.store, out))
+        print(report(args.store, out, args.robust_store))
         return
     if "tables" in args.what:
         tables(runs, out)
