@@ -538,7 +538,8 @@ def make_run(exp: Experiment, job: Job, ref: float | None) -> dict[str, Any]:
         ref = means["cost"] if job.name == "opt" else ref
         rel = (means["cost"] - ref) / ref if ref else float("nan")
         daily["rel_error_vs_opt"] = rel
-        log_results(job, controller, rollout, daily, means, rel, trained)
+        readings = sensed(exp, rollout, "the test days").T if exp.sensors.temp_k else None
+        log_results(job, controller, rollout, daily, means, rel, trained, readings)
         if exp.identified is not None:
             log_identified(exp.identified)
     return summary(run_id, exp.cfg, job.name, rel, means)
@@ -580,14 +581,16 @@ def fit(exp: Experiment, controller: Any) -> dict[str, float]:
 
 
 def log_results(job: Job, controller: Any, rollout: Rollout, daily: pd.DataFrame, means: dict[str, float],
-                rel: float, trained: dict[str, float]) -> None:
-    """Metrics, the daily table, every step's trajectory, the hottest test day's figure, solver stats."""
+                rel: float, trained: dict[str, float], readings: np.ndarray | None = None) -> None:
+    """Metrics, the daily table, every step's trajectory (with the noisy sensors' ``readings`` of the zone
+    temperatures beside the true ones, if the plant has such sensors), the hottest test day's figure, solver
+    stats."""
     headless()
     stats = getattr(controller, "stats", None)
     tracking.log_metrics({**{tracking.kpi_metric(k): v for k, v in means.items()},
                           "test/rel_error_vs_opt": rel, **trained,
                           "test/wall_per_day_s": rollout.wall_s / len(daily), **solver_metrics(stats)})
-    traj = rollout.trajectories()
+    traj = rollout.trajectories(readings)
     hottest = daily.loc[daily["mean_T_oa"].idxmax(), "date"]
     hot_cost = daily.set_index("date").loc[hottest, "cost"]
     with tempfile.TemporaryDirectory() as tmp:

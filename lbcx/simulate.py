@@ -44,8 +44,9 @@ class Rollout:
     def daily_cost(self) -> np.ndarray:
         return self.cost.sum(axis=1)
 
-    def trajectories(self) -> pd.DataFrame:
-        """Long table, one row per day and step: temperatures, actions, power, cost terms."""
+    def trajectories(self, sensed: np.ndarray | None = None) -> pd.DataFrame:
+        """Long table, one row per day and step: temperatures, actions, power, cost terms; ``sensed``
+        ``[D, N, 5]``: what the sensors read of the zone temperatures, beside the true ones (``T_1_sensor``...)."""
         B, N = self.cost.shape
         sc = self.scenario
         cols: dict[str, np.ndarray] = {
@@ -55,6 +56,9 @@ class Rollout:
         }
         for z in range(5):
             cols[f"T_{z + 1}"] = self.T[:, :-1, z].ravel()
+        if sensed is not None:
+            for z in range(5):
+                cols[f"T_{z + 1}_sensor"] = sensed[:, :, z].ravel()
         for i, name in enumerate(ACTION_NAMES):
             cols[name] = self.u[:, :, i].ravel()
         for i, name in enumerate(phy.EXO_NAMES):

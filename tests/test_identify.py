@@ -169,6 +169,29 @@ def test_a_run_on_the_identified_model_logs_it(tmp_path, monkeypatch):
 
 
 
+def test_a_run_with_noisy_sensors_logs_their_readings_and_a_fit_reads_them(tmp_path, monkeypatch):
+    """A perturbed plant with plant.sensor_k=0.2: the trajectory table has the sensors' readings beside the
+    true temperatures, and identifying from the run reads the readings, as a building's data would be."""
+    import mlflow
+
+    from lbcx.app import compose_config, run
+
+    monkeypatch.chdir(tmp_path)
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    noisy = ["plant=perturbed", "plant.sensor_k=0.2", "baseline=false", f"mlflow.tracking_uri={uri}"]
+    row = run(compose_config([*noisy, *SHORT])).iloc[0]
+    mlflow.set_tracking_uri(uri)
+    traj = pd.read_parquet(mlflow.artifacts.download_artifacts(run_id=row["run_id"],
+                                                               artifact_path="trajectories.parquet"))
+    noise = traj[[f"T_{z}_sensor" for z in range(1, 6)]].to_numpy() - traj[[f"T_{z}" for z in range(1, 6)]].to_numpy()
+    assert noise.shape == (48, 5) and 0.15 < noise.std() < 0.25 and abs(noise.mean()) < 0.05
+    data = load_trajectories(row["run_id"])
+    np.testing.assert_array_equal(data.T[0], traj[[f"T_{z}_sensor" for z in range(1, 6)]].to_numpy())
+    exact = run(compose_config(["baseline=false", f"mlflow.tracking_uri={uri}", *SHORT])).iloc[0]
+    assert "T_1_sensor" not in pd.read_parquet(mlflow.artifacts.download_artifacts(
+        run_id=exact["run_id"], artifact_path="trajectories.parquet")).columns
+
+
 def test_learners_on_an_identified_model_share_training_only_on_the_same_plant():
     from lbcx import tracking
 

@@ -3,7 +3,9 @@
 The columns are those of the ``trajectories.parquet`` lbcx logs for every run: the zone
 temperatures ``T_1..T_5`` at the start of each 5-minute step (C), the actions applied during it
 (``m_1..m_5`` in kg/s, ``T_supply`` in C) and the exogenous inputs (``T_oa`` in C,
-``Q_solar_1..5`` in kW).  Time is either a ``timestamp`` column or lbcx's ``date`` and ``time``.
+``Q_solar_1..5`` in kW).  A run on a plant with noisy sensors (``plant.sensor_k``) logs their readings
+beside the true temperatures (``T_1_sensor..T_5_sensor``); a fit reads those, as a building's would.
+Time is either a ``timestamp`` column or lbcx's ``date`` and ``time``.
 Each day is one segment: a transition is a pair of consecutive 5-minute rows of the same day
 (lbcx's simulated days each start from their own initial temperatures).
 """
@@ -23,6 +25,8 @@ from lbcx.data.fetch import DataError
 from lbcx.data.series import EXO_RANGES
 
 TEMP_NAMES = tuple(f"T_{z + 1}" for z in range(N_ZONES))
+#: What noisy sensors read of the zone temperatures, logged beside the true ones: a fit uses these if present.
+SENSOR_NAMES = tuple(f"{t}_sensor" for t in TEMP_NAMES)
 COLUMNS = (*TEMP_NAMES, *ACTION_NAMES, *EXO_NAMES)
 STEP = pd.Timedelta(minutes=5)
 #: Plausible ranges of each kind of column, to catch wrong units (the message names the unit expected).
@@ -57,7 +61,7 @@ class Trajectories:
 
 
 def _kind(col: str) -> str:
-    if col.startswith("T_") and col[2:].isdigit():
+    if col in TEMP_NAMES or col in SENSOR_NAMES:
         return "T"
     if col.startswith("m_"):
         return "m"
@@ -77,8 +81,9 @@ def from_frame(df: pd.DataFrame, source: str) -> Trajectories:
     for col in COLUMNS:
         if col not in df.columns:
             raise DataError(f"{source}: column {col!r} missing (have {list(df.columns)})")
+    temps = SENSOR_NAMES if set(SENSOR_NAMES) <= set(df.columns) else TEMP_NAMES
     values = {}
-    for col in COLUMNS:
+    for col in (*temps, *ACTION_NAMES, *EXO_NAMES):
         v = pd.to_numeric(df[col], errors="coerce").to_numpy(dtype=float)
         if not np.isfinite(v).all():
             raise DataError(f"{source}: column {col!r} has missing or non-numeric values "
@@ -114,7 +119,7 @@ def from_frame(df: pd.DataFrame, source: str) -> Trajectories:
     def block(cols: tuple[str, ...]) -> np.ndarray:
         return np.stack([values[c] for c in cols], axis=-1).reshape(D, n, len(cols))
 
-    return Trajectories(tuple(counts.index), block(TEMP_NAMES), block(ACTION_NAMES), block(EXO_NAMES), source)
+    return Trajectories(tuple(counts.index), block(temps), block(ACTION_NAMES), block(EXO_NAMES), source)
 
 
 def load_trajectories(source: str | os.PathLike) -> Trajectories:
