@@ -77,13 +77,17 @@ def load_condition_runs(store: str) -> pd.DataFrame:
     forecast's temperature error in K, persistence after every noise level; the plant's dynamics
     mismatch; 1 for another test site; 0 for perfect).  Runs whose settings are not their condition's
     (a noisy forecast under the default tag ``perfect``, or a condition run with other scales than its
-    newest run) are left out and named."""
+    newest run) are left out and named.  Runs on a plant whose sensors are noisy (``plant.sensor_k``) are a
+    condition of their own, named after it (``mismatch_mid, sensors 0.2 K``), with their own OPT runs."""
     runs, _ = finished_runs(store)  # the runs that chose on test days are named by load_runs
     if runs.empty:
         return runs
     forecast, plant = _param(runs, "forecast.name", "perfect"), _param(runs, "plant.name", "nominal")
     site = _param(runs, "test_data.name", "")
     runs["condition"] = runs["tags.condition"].fillna("perfect") if "tags.condition" in runs else "perfect"
+    sensor = pd.to_numeric(_param(runs, "plant.sensor_k", "0"), errors="coerce").fillna(0.0)
+    runs["condition"] = runs["condition"].where(sensor == 0, runs["condition"] + ", sensors " +
+                                                sensor.map(lambda k: f"{k:g} K"))
     runs["family"] = np.select([forecast != "perfect", plant != "nominal", site != ""],
                                ["forecast", "plant", "climate"], "perfect")
     noise = pd.to_numeric(_param(runs, "forecast.temp_k", "nan"), errors="coerce")
