@@ -442,13 +442,15 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
                            own | {"trainer.randomize_dynamics": "0.1"})
             _condition_run(tmp_path, cond, "dpc", 3, key, [c * 1.2 for c in opt], opt,
                            own | {"model.name": "identified"})
+    _condition_run(tmp_path, "mismatch_mid", "mpcc", 48, "m0", [c * 1.03 for c in opt], opt,
+                   {"plant.name": "perturbed", "plant.dynamics": "0.05", "plant.seed": "0"})  # one building only
     noisy = {"plant.name": "perturbed", "plant.dynamics": "0.05", "plant.seed": "0", "plant.sensor_k": "0.2"}
     _condition_run(tmp_path, "mismatch_mid", "opt", 12, "n0", opt, opt, noisy)
     _condition_run(tmp_path, "mismatch_mid", "mpc", 48, "n0", [c * 1.08 for c in opt], opt,
                    noisy | {"model.name": "oracle"})
     runs = load_condition_runs(store)
     assert sorted(runs.loc[runs["condition"] == "mismatch_mid", "plant_seed"].unique()) == [0, 1]
-    assert set(runs["controller"]) == {"opt", "mpc", "dpc", "dpc+dr", "dpc@identified", "mpc@oracle"}
+    assert set(runs["controller"]) == {"opt", "mpc", "mpcc", "dpc", "dpc+dr", "dpc@identified", "mpc@oracle"}
     report(store, tmp_path / "out")
     regret = pd.read_csv(tmp_path / "out" / "robustness_regret.csv").set_index(["condition", "cell"])
     mpc = regret.loc[("mismatch_mid", "mpc-48")]
@@ -459,6 +461,8 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
     assert regret.loc[("mismatch_mid", "dpc@identified-3"), "regret"] == pytest.approx(0.2)
     assert regret.loc[("mismatch_mid", "dpc-3"), "regret"] == pytest.approx(0.5)
     assert regret.loc[("perfect", "mpc-48"), "buildings"] == 1
+    mpcc = regret.loc[("mismatch_mid", "mpcc-48")]  # run on one of the level's two buildings: its count is 1
+    assert mpcc["buildings"] == 1 and mpcc["days"] == 5 and mpcc["regret"] == pytest.approx(0.03)
     # Noisy sensors are a condition of their own, against their own OPT, and leave the others as they were.
     noisy_mpc = regret.loc[("mismatch_mid, sensors 0.2 K", "mpc@oracle-48")]
     assert noisy_mpc["regret"] == pytest.approx(0.08) and noisy_mpc["buildings"] == 1 and runs.attrs["left_out"] == []

@@ -120,10 +120,10 @@ def pool_buildings(parts: dict[object, tuple[pd.DataFrame, dict[Cell, pd.DataFra
 def table_regret(scored: dict[str, Scored]) -> pd.DataFrame:
     """One row per (condition, program, cell) but OPT: ``regret`` against that condition's OPT on the same
     test days with its paired interval over the days (``low``, ``high``, ``days``; over each building's
-    days against its own OPT when the condition has several ``buildings``), and the mean of the seeds'
-    errors with its interval (``seed_mean``, ``seed_low``, ``seed_high``) or, over several buildings,
-    the mean of the buildings' errors with the interval over buildings (``building_mean``, ...); only
-    the cells run under some condition other than perfect (none without one)."""
+    days against its own OPT when the condition has several buildings: ``buildings``, those the cell ran
+    on), and the mean of the seeds' errors with its interval (``seed_mean``, ``seed_low``, ``seed_high``)
+    or, over several buildings, the mean of the buildings' errors with the interval over buildings
+    (``building_mean``, ...); only the cells run under some condition other than perfect (none without one)."""
     rows = []
     for cond, sc in scored.items():
         for _, r in sc.rel[sc.rel["controller"] != "opt"].iterrows():
@@ -137,7 +137,7 @@ def table_regret(scored: dict[str, Scored]) -> pd.DataFrame:
             rows.append({"condition": cond, "family": sc.family, "severity": sc.severity, "program": r["program"],
                          "controller": r["controller"], "lookahead": r["lookahead"],
                          "cell": cell_label(r["controller"], r["lookahead"]), "seeds": r["seeds"],
-                         "buildings": sc.buildings, **_regret(mine, opt),
+                         "buildings": int(r["buildings"]) if sc.buildings > 1 else 1, **_regret(mine, opt),
                          "seed_mean": np.nan, "seed_low": np.nan, "seed_high": np.nan,
                          "building_mean": np.nan, "building_low": np.nan, "building_high": np.nan,
                          **dict(zip(over, spread, strict=True))})
