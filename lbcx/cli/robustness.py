@@ -8,13 +8,14 @@ bootstrap interval over the test days (the cell's seeds averaged per day) and, f
 the mean and t interval over seeds.  Written to the report's folder:
 
 * ``robustness_regret.{md,csv}``: every cell under every condition, both intervals (the long table);
-* ``robustness_forecast.md``, ``robustness_plant.md``: regret against forecast error and against
-  plant mismatch, one row per cell, one column per condition in order of severity;
+* ``robustness_forecast.md``, ``robustness_plant.md``, ``robustness_sensors.md``: regret against forecast
+  error, against plant mismatch and against plant mismatch read through noisy sensors, one row per
+  cell, one column per condition in order of severity;
 * ``robustness_climate.md``: each cell in distribution (the training site's test month), on the
   hottest fifth of those days, and on another site;
 * ``robustness_ranking.md``: the largest changes of each cell's rank against perfect information;
-* ``fig_robust_forecast.png``, ``fig_robust_plant.png``: regret against the condition, a line per
-  cell, per program;
+* ``fig_robust_forecast.png``, ``fig_robust_plant.png``, ``fig_robust_sensors.png``: regret against the
+  condition, a line per cell, per program;
 * ``robustness_findings.md``: which controller degrades least and most, where the ranking changes,
   in words generated from the numbers.
 """
@@ -28,14 +29,14 @@ import numpy as np
 import pandas as pd
 
 from lbcx.cli.compare import Cell, cell_label, compare, daily_costs, find_cell, hottest_fifth
-from lbcx.cli.runs import table_rel_error
+from lbcx.cli.runs import markdown, table_rel_error
 from lbcx.plots import ORDER, PROGRAMS, headless, legend_below, save
 from lbcx.stats import fmt, seed_interval
 
 #: The pseudo-condition of the perfect condition's runs scored on the hottest fifth of their test days.
 HOTTEST = "perfect, hottest fifth"
 #: The families with an axis of severity: a table and a figure each.
-AXES = {"forecast": "forecast error", "plant": "plant mismatch"}
+AXES = {"forecast": "forecast error", "plant": "plant mismatch", "sensors": "plant mismatch, noisy sensors"}
 #: The changes of rank the findings name.
 TOP_CHANGES = 3
 #: Fewer paired test days than this support no claim that two cells swapped order.
@@ -292,6 +293,9 @@ CONTEXT = {
     "robustness_forecast.md": "Regret against OPT with perfect information, per forecast condition (95% interval "
                               "over the test days, seeds averaged per day).",
     "robustness_plant.md": "Regret against OPT of the true building, per plant-mismatch condition.",
+    "robustness_sensors.md": "Regret against OPT of the true building, per plant-mismatch condition, the "
+                             "controllers reading noisy zone temperature sensors (and the models identified "
+                             "from them).",
     "robustness_climate.md": "Each cell in distribution (the training site's test month), on its hottest fifth "
                              "of days, and on another test site (learners trained on the first).",
     "robustness_ranking.md": "Pairs of cells whose order by regret a condition reverses, with the paired "
@@ -302,6 +306,7 @@ CONTEXT = {
     "robustness_findings.md": "Generated from the tables above.",
     "fig_robust_forecast.png": "Regret against forecast error, a line per cell.",
     "fig_robust_plant.png": "Regret against plant mismatch, a line per cell.",
+    "fig_robust_sensors.png": "Regret against plant mismatch with noisy sensors, a line per cell.",
 }
 
 
@@ -320,7 +325,7 @@ def section(runs: pd.DataFrame, out) -> list[str]:
     for stem, df in tables.items():
         if len(df):
             df.to_csv(out / f"{stem}.csv", index=False)
-            (out / f"{stem}.md").write_text(df.to_markdown(index=False, floatfmt=".4g") + "\n")
+            (out / f"{stem}.md").write_text(markdown(df))
             names.append(f"{stem}.md")
     lines = findings(regret, changes) + [f"Not scored: {n}." for n in notes]
     (out / "robustness_findings.md").write_text("".join(f"- {line}\n" for line in lines))

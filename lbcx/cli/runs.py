@@ -77,8 +77,9 @@ def load_condition_runs(store: str) -> pd.DataFrame:
     forecast's temperature error in K, persistence after every noise level; the plant's dynamics
     mismatch; 1 for another test site; 0 for perfect).  Runs whose settings are not their condition's
     (a noisy forecast under the default tag ``perfect``, or a condition run with other scales than its
-    newest run) are left out and named.  Runs on a plant whose sensors are noisy (``plant.sensor_k``) are a
-    condition of their own, named after it (``mismatch_mid, sensors 0.2 K``), with their own OPT runs."""
+    newest run) are left out and named.  Runs on a perturbed plant whose sensors are noisy
+    (``plant.sensor_k``) are a condition of their own, named after both (``mismatch_mid + sensors 0.2 K``),
+    with their own OPT runs, in the family ``sensors`` (severity: the plant's mismatch)."""
     runs, _ = finished_runs(store)  # the runs that chose on test days are named by load_runs
     if runs.empty:
         return runs
@@ -86,16 +87,19 @@ def load_condition_runs(store: str) -> pd.DataFrame:
     site = _param(runs, "test_data.name", "")
     runs["condition"] = runs["tags.condition"].fillna("perfect") if "tags.condition" in runs else "perfect"
     sensor = pd.to_numeric(_param(runs, "plant.sensor_k", "0"), errors="coerce").fillna(0.0)
-    runs["condition"] = runs["condition"].where(sensor == 0, runs["condition"] + ", sensors " +
-                                                sensor.map(lambda k: f"{k:g} K"))
-    runs["family"] = np.select([forecast != "perfect", plant != "nominal", site != ""],
-                               ["forecast", "plant", "climate"], "perfect")
+    noisy = (plant != "nominal") & (sensor > 0)
+    runs["family"] = np.select([forecast != "perfect", noisy, plant != "nominal", site != ""],
+                               ["forecast", "sensors", "plant", "climate"], "perfect")
     noise = pd.to_numeric(_param(runs, "forecast.temp_k", "nan"), errors="coerce")
     mismatch = pd.to_numeric(_param(runs, "plant.dynamics", "nan"), errors="coerce")
     runs["severity"] = np.select([forecast == "persistence", forecast != "perfect", plant != "nominal", site != ""],
                                  [np.inf, noise, mismatch, 1.0], 0.0)
     why = "run(s) whose forecast, plant or test site is not their tag condition's (give them +condition=...)"
     runs, mixed = _left_out(runs, (runs["condition"] == "perfect") & (runs["family"] != "perfect"), why)
+    sensors = runs["family"] == "sensors"
+    if sensors.any():
+        named = sensor[runs.index][sensors].map(lambda k: f" + sensors {k:g} K")
+        runs.loc[sensors, "condition"] = runs.loc[sensors, "condition"] + named
     newest = runs.groupby("condition")[["family", "severity"]].transform("first")  # newest first
     other = (runs["family"] != newest["family"]) | (runs["severity"].fillna(-1) != newest["severity"].fillna(-1))
     runs, more = _left_out(runs, other, why)
@@ -150,6 +154,11 @@ def _left_out(runs: pd.DataFrame, mask: pd.Series, why: str) -> tuple[pd.DataFra
     if not len(out):
         return runs, []
     return runs.drop(index=out), [f"{len(out)} {why}: {', '.join(runs.loc[out, 'run_id'])}"]
+
+
+def markdown(df: pd.DataFrame) -> str:
+    """A table as Markdown, numbers to 4 significant digits, missing values blank."""
+    return df.astype(object).where(df.notna(), None).to_markdown(index=False, floatfmt=".4g", missingval="") + "\n"
 
 
 def _param(runs: pd.DataFrame, name: str, default: str) -> pd.Series:
