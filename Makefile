@@ -45,11 +45,12 @@ figures:
 report:
 	$(BIN)/python -m lbcx.cli.reports report --store $(STORE) --out $(OUT)
 
-# The report for publishing, into docs/results/ (commit it): STORE=the paper grid's store,
-# ROBUST_STORE=the robustness grid's (default: STORE).
-ROBUST_STORE ?= $(STORE)
+# The report for publishing, into docs/results/ (commit it): STORE=the paper grid's store (required),
+# ROBUST_STORE=the robustness grid's (default: STORE's own runs under a condition).
 results:
-	$(BIN)/python -m lbcx.cli.reports results --store $(STORE) --robust-store $(ROBUST_STORE) --out docs/results
+	$(if $(filter file,$(origin STORE)),$(error make results: name the grid's store, STORE=sqlite:////path/to/store.db))
+	$(BIN)/python -m lbcx.cli.reports results --store $(STORE) $(if $(ROBUST_STORE),--robust-store $(ROBUST_STORE)) \
+		--out docs/results
 
 # MLflow's UI on STORE; prints the address of each experiment's runs table first.  PORT=5000.
 ui:

@@ -423,7 +423,7 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
     """mismatch_mid on two buildings (plant seeds 0 and 1, each with its own OPT): MPC-48's regret is 2%
     on one and 6% on the other, so 4% pooled over the building-days, with the t interval over the two
     buildings; DPC trained with domain randomisation and DPC on an identified model are cells of their own;
-    runs with noisy sensors a condition of their own."""
+    runs with noisy sensors a condition of their own, and published pages say where they came from."""
     from lbcx.stats import seed_interval
 
     monkeypatch.chdir(tmp_path)
@@ -448,6 +448,7 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
     _condition_run(tmp_path, "mismatch_mid", "opt", 12, "n0", opt, opt, noisy)
     _condition_run(tmp_path, "mismatch_mid", "mpc", 48, "n0", [c * 1.08 for c in opt], opt,
                    noisy | {"model.name": "oracle"})
+    _condition_run(tmp_path, "perfect", "mpc", 48, "n0", opt, opt, noisy)  # not tagged with its condition
     runs = load_condition_runs(store)
     assert sorted(runs.loc[runs["condition"] == "mismatch_mid", "plant_seed"].unique()) == [0, 1]
     assert set(runs["controller"]) == {"opt", "mpc", "mpcc", "dpc", "dpc+dr", "dpc@identified", "mpc@oracle"}
@@ -464,5 +465,18 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
     mpcc = regret.loc[("mismatch_mid", "mpcc-48")]  # run on one of the level's two buildings: its count is 1
     assert mpcc["buildings"] == 1 and mpcc["days"] == 5 and mpcc["regret"] == pytest.approx(0.03)
     # Noisy sensors are a condition of their own, against their own OPT, and leave the others as they were.
-    noisy_mpc = regret.loc[("mismatch_mid, sensors 0.2 K", "mpc@oracle-48")]
-    assert noisy_mpc["regret"] == pytest.approx(0.08) and noisy_mpc["buildings"] == 1 and runs.attrs["left_out"] == []
+    noisy_mpc = regret.loc[("mismatch_mid + sensors 0.2 K", "mpc@oracle-48")]
+    assert noisy_mpc["regret"] == pytest.approx(0.08) and noisy_mpc["buildings"] == 1
+    assert noisy_mpc["family"] == "sensors" and noisy_mpc["severity"] == 0.05
+    assert len(runs.attrs["left_out"]) == 1 and "give them +condition" in runs.attrs["left_out"][0]
+    sensors = pd.read_csv(tmp_path / "out" / "robustness_sensors.csv")
+    assert list(sensors.columns) == ["program", "cell", "perfect", "mismatch_mid + sensors 0.2 K"]
+    assert "nan" not in (tmp_path / "out" / "robustness_regret.md").read_text()
+    # Published: the stores and their runs' provenance named, nothing left of an earlier report.
+    (tmp_path / "pub").mkdir()
+    (tmp_path / "pub" / "fig9_11_hottest_tou_rlc.png").write_bytes(b"stale")
+    text = results(store, tmp_path / "pub", robust_store=store).read_text()
+    assert not (tmp_path / "pub" / "fig9_11_hottest_tou_rlc.png").exists()
+    paper = len(load_runs(store))
+    assert f"from the store `{store}`: {paper} runs at commit `unknown` ({paper})" in text
+    assert f"robustness section from the store `{store}`: {len(runs)} runs at commit `unknown` ({len(runs)})" in text
