@@ -187,6 +187,8 @@ def test_a_run_with_noisy_sensors_logs_their_readings_and_a_fit_reads_them(tmp_p
     assert noise.shape == (48, 5) and 0.15 < noise.std() < 0.25 and abs(noise.mean()) < 0.05
     data = load_trajectories(row["run_id"])
     np.testing.assert_array_equal(data.T[0], traj[[f"T_{z}_sensor" for z in range(1, 6)]].to_numpy())
+    with pytest.raises(DataError, match=r"sensor columns \['T_2_sensor', .*'T_5_sensor'\] missing"):
+        from_frame(traj.drop(columns=["T_2_sensor", "T_5_sensor"]), "t.csv")
     exact = run(compose_config(["baseline=false", f"mlflow.tracking_uri={uri}", *SHORT])).iloc[0]
     assert "T_1_sensor" not in pd.read_parquet(mlflow.artifacts.download_artifacts(
         run_id=exact["run_id"], artifact_path="trajectories.parquet")).columns

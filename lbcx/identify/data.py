@@ -81,7 +81,11 @@ def from_frame(df: pd.DataFrame, source: str) -> Trajectories:
     for col in COLUMNS:
         if col not in df.columns:
             raise DataError(f"{source}: column {col!r} missing (have {list(df.columns)})")
-    temps = SENSOR_NAMES if set(SENSOR_NAMES) <= set(df.columns) else TEMP_NAMES
+    some = [c for c in SENSOR_NAMES if c in df.columns]
+    if some and len(some) < len(SENSOR_NAMES):
+        missing = [c for c in SENSOR_NAMES if c not in df.columns]
+        raise DataError(f"{source}: sensor columns {missing} missing beside {some} (give all five or none)")
+    temps = SENSOR_NAMES if some else TEMP_NAMES
     values = {}
     for col in (*temps, *ACTION_NAMES, *EXO_NAMES):
         v = pd.to_numeric(df[col], errors="coerce").to_numpy(dtype=float)
