@@ -377,11 +377,15 @@ def test_mpc_on_a_new_model_plans_on_it_without_compiling(short_tou, building, m
     from lbcx.solvers import nlp
 
     other = Perturbed(dynamics=0.1, gains=0.2, seed=1).building(building)
+    from dataclasses import asdict
+
     monkeypatch.setattr(nlp, "compile_functions", lambda *a: pytest.fail("compiled on a refit"))
-    refit = MPC(building).with_model(other)
+    settings = {"warm_start": False, "fatrop": {"tol": 1e-7}, "name": "mine"}
+    refit = MPC(building, **settings).with_model(other)
     assert refit.building is other and not refit.compile
+    assert asdict(refit) | {"building": None} == asdict(MPC(other, compile=False, **settings)) | {"building": None}
     got = simulate(refit, short_tou, other, lookahead=6)
-    ref = simulate(MPC(other, compile=False), short_tou, other, lookahead=6)
+    ref = simulate(MPC(other, compile=False, **settings), short_tou, other, lookahead=6)
     assert np.array_equal(got.u, ref.u) and np.array_equal(got.daily_cost, ref.daily_cost)
 
 
