@@ -75,7 +75,8 @@ def test_smoke_grid_then_report(tmp_path):
         (reported["end_time"] - reported["start_time"]).dt.total_seconds().sum() / 60)
     published = results(store, tmp_path / "results").read_text()
     commit = reported["tags.git_commit"].iloc[0][:10]
-    assert f"`{commit}` ({len(reported)} runs)" in published and published.count("## rel_error.md") == 1
+    n = len(reported)
+    assert f"{n} runs at commit `{commit}` ({n})" in published and published.count("## rel_error.md") == 1
     assert "tou/mpc/K=3" not in missing_runs(load_runs(store))
 
 
