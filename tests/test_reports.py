@@ -481,3 +481,12 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
     paper = len(load_runs(store))
     assert f"from the store `{store}`: {paper} runs at commit `unknown` ({paper})" in text
     assert f"robustness section from the store `{store}`: {len(runs)} runs at commit `unknown` ({len(runs)})" in text
+    # make results reads each store once: the runs it has loaded are the ones the report is written from.
+    import lbcx.cli.reports as reports
+
+    reads = []
+    for name in ("load_runs", "load_condition_runs"):
+        monkeypatch.setattr(reports, name, lambda *a, _f=getattr(reports, name), _n=name, **k: (
+            reads.append(_n), _f(*a, **k))[1])
+    reports.main(["results", "--store", store, "--robust-store", store, "--out", str(tmp_path / "pub")])
+    assert sorted(reads) == ["load_condition_runs", "load_runs"]

@@ -295,10 +295,12 @@ CONTEXT = {
 }
 
 
-def report(store: str, out: Path, robust_store: str | None = None, preamble: tuple[str, ...] = ()) -> Path:
+def report(store: str, out: Path, robust_store: str | None = None, preamble: tuple[str, ...] = (), *,
+           runs: pd.DataFrame | None = None, condition_runs: pd.DataFrame | None = None) -> Path:
     """Tables, figures and ``index.md`` (``preamble``: lines after its title); the robustness section from
-    ``robust_store`` (default: ``store``)."""
-    runs = load_runs(store)
+    ``robust_store`` (default: ``store``).  ``runs`` and ``condition_runs``: the stores' runs as
+    :func:`load_runs` and :func:`load_condition_runs` return them, when the caller has read them already."""
+    runs = load_runs(store) if runs is None else runs
     out.mkdir(parents=True, exist_ok=True)
     lines = ["# lbcx report", "", *preamble, f"Store: `{store}`; {len(runs)} finished runs (newest per program, "
              "controller, seed and, for the controllers that use one, lookahead).", ""]
@@ -316,13 +318,15 @@ def report(store: str, out: Path, robust_store: str | None = None, preamble: tup
     missing = missing_runs(runs) if not runs.empty else []
     lines += ["## Missing runs of the paper grid", ""]
     lines += [f"- {m}" for m in missing] or ["None."]
-    lines += ["", *_robustness(robust_store or store, out)]
+    if condition_runs is None:
+        condition_runs = load_condition_runs(robust_store or store)
+    lines += ["", *_robustness(condition_runs, out)]
     path = out / "index.md"
     path.write_text("\n".join(lines) + "\n")
     return path
 
 
-def results(store: str, out: Path, robust_store: str | None = None) -> Path:
+def results(store: str, out: Path, robust_store: str | None = None, *, runs: pd.DataFrame | None = None) -> Path:
     """:func:`report` for publishing (``make results``, into ``docs/results/``): ``out``'s tables and figures
     are written anew (none left from an earlier report), and ``index.md`` says what made them -- the
     stores, the commits their runs ran on, the day the newest run ended, the cores of the machine that
@@ -331,14 +335,15 @@ def results(store: str, out: Path, robust_store: str | None = None) -> Path:
 
     for old in [p for pattern in ("*.md", "*.csv", "*.png") for p in out.glob(pattern)]:
         old.unlink()
-    runs = load_runs(store)
+    runs = load_runs(store) if runs is None else runs
+    condition_runs = load_condition_runs(robust_store or store)
     lines = [f"Written by `python -m lbcx.cli.reports results` (`make results`) on a machine with {os.cpu_count()} "
              f"cores, from the store `{store}`: {_provenance(runs)}."]
     if robust_store:
         lines.append(f"The robustness section from the store `{robust_store}`: "
-                     f"{_provenance(load_condition_runs(robust_store))}.")
+                     f"{_provenance(condition_runs)}.")
     lines += ["Every number and figure below is the store's, written by that command.", ""]
-    return report(store, out, robust_store, tuple(lines))
+    return report(store, out, robust_store, tuple(lines), runs=runs, condition_runs=condition_runs)
 
 
 def _provenance(runs: pd.DataFrame) -> str:
@@ -352,9 +357,8 @@ def _provenance(runs: pd.DataFrame) -> str:
     return f"{len(runs)} run{'s' * (len(runs) != 1)} at commit {at}; the newest ended on {newest:%Y-%m-%d}"
 
 
-def _robustness(store: str, out: Path) -> list[str]:
-    """The robustness section's lines of ``index.md`` (none without runs under a condition)."""
-    runs = load_condition_runs(store)
+def _robustness(runs: pd.DataFrame, out: Path) -> list[str]:
+    """The robustness section's lines of ``index.md`` from the runs under a condition (none without)."""
     names = robustness.section(runs, out)
     if not names:
         return []
@@ -393,10 +397,10 @@ def main(argv: list[str] | None = None) -> None:
     for line in runs.attrs.get("left_out", []):
         log.warning("left out of the report: %s", line)
     if "results" in args.what:
-        print(results(args.store, out, args.robust_store))
+        print(results(args.store, out, args.robust_store, runs=runs))
         return
     if "report" in args.what:
-        print(report(args.store, out, args.robust_store))
+        print(report(args.store, out, args.robust_store, runs=runs))
         return
     if "tables" in args.what:
         tables(runs, out)
