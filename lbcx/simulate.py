@@ -54,10 +54,10 @@ class Rollout:
             "step": np.tile(np.arange(N), B),
             "time": np.tile(sc.times.strftime("%H:%M"), B),
         }
-        for z in range(5):
+        for z in range(phy.N_ZONES):
             cols[f"T_{z + 1}"] = self.T[:, :-1, z].ravel()
         if sensed is not None:
-            for z in range(5):
+            for z in range(phy.N_ZONES):
                 cols[f"T_{z + 1}_sensor"] = sensed[:, :, z].ravel()
         for i, name in enumerate(ACTION_NAMES):
             cols[name] = self.u[:, :, i].ravel()
