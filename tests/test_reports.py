@@ -73,7 +73,15 @@ def test_smoke_grid_then_report(tmp_path):
     total = pd.read_csv(tmp_path / "reports" / "wall_time.csv").set_index("controller").loc["all"]
     assert total["runs"] == len(reported) and total["minutes"] == pytest.approx(
         (reported["end_time"] - reported["start_time"]).dt.total_seconds().sum() / 60)
-    published = results(store, tmp_path / "results").read_text()
+    # Published with the robustness section from another store: every table and figure of the paper
+    # store's runs is still read from the paper store (their daily costs, curves and trajectories).
+    other = f"sqlite:///{tmp_path}/robust.db"
+    mlflow.set_tracking_uri(other)
+    mlflow.search_experiments()  # an empty store
+    published = results(store, tmp_path / "results", robust_store=other).read_text()
+    assert {p.name for p in (tmp_path / "results").iterdir()} == files
+    for name in ("comparisons.csv", "paper_claims.csv", "rel_error.csv"):
+        assert (tmp_path / "results" / name).read_text() == (tmp_path / "reports" / name).read_text(), name
     commit = reported["tags.git_commit"].iloc[0][:10]
     n = len(reported)
     assert f"{n} runs at commit `{commit}` ({n})" in published and published.count("## rel_error.md") == 1
@@ -485,8 +493,12 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
     import lbcx.cli.reports as reports
 
     reads = []
+
+    def counted(name):
+        load = getattr(reports, name)
+        return lambda *a, **k: (reads.append(name), load(*a, **k))[1]
+
     for name in ("load_runs", "load_condition_runs"):
-        monkeypatch.setattr(reports, name, lambda *a, _f=getattr(reports, name), _n=name, **k: (
-            reads.append(_n), _f(*a, **k))[1])
+        monkeypatch.setattr(reports, name, counted(name))
     reports.main(["results", "--store", store, "--robust-store", store, "--out", str(tmp_path / "pub")])
     assert sorted(reads) == ["load_condition_runs", "load_runs"]

@@ -50,7 +50,7 @@ import pandas as pd
 
 from lbcx.cli import robustness
 from lbcx.cli.compare import daily_costs, find_cell, paper_claims, table_comparisons, table_wins
-from lbcx.cli.runs import finished_runs, load_condition_runs, load_runs, markdown, metric, table_rel_error
+from lbcx.cli.runs import finished_runs, load_condition_runs, load_runs, markdown, metric, reading, table_rel_error
 from lbcx.paper import TEST_S, TRAIN_S
 from lbcx.plots import K_FREE, PROGRAMS, fig_hottest_day, fig_rel_error, headless, save
 
@@ -307,8 +307,9 @@ def report(store: str, out: Path, robust_store: str | None = None, preamble: tup
     if runs.empty:
         lines += ["No finished runs: run `python run.py -m +experiment=paper` (or `smoke`) first."]
     else:
-        made = tables(runs, out)
-        names = [f"{k}.md" for k in made] + figures(runs, out)
+        with reading(store):  # the daily tables, trajectories and curves of ``store``'s runs
+            made = tables(runs, out)
+            names = [f"{k}.md" for k in made] + figures(runs, out)
         lines += _entries(out, {name: CONTEXT.get(name) or (
             "Figures 9-11: the hottest test day." if "hottest" in name else
             "Test days on which the row's controller costs less than the column's (each at its best "
@@ -320,7 +321,8 @@ def report(store: str, out: Path, robust_store: str | None = None, preamble: tup
     lines += [f"- {m}" for m in missing] or ["None."]
     if condition_runs is None:
         condition_runs = load_condition_runs(robust_store or store)
-    lines += ["", *_robustness(condition_runs, out)]
+    with reading(robust_store or store):
+        lines += ["", *_robustness(condition_runs, out)]
     path = out / "index.md"
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -402,10 +404,11 @@ def main(argv: list[str] | None = None) -> None:
     if "report" in args.what:
         print(report(args.store, out, args.robust_store, runs=runs))
         return
-    if "tables" in args.what:
-        tables(runs, out)
-    if "figures" in args.what:
-        figures(runs, out)
+    with reading(args.store):
+        if "tables" in args.what:
+            tables(runs, out)
+        if "figures" in args.what:
+            figures(runs, out)
     print(out)
 
 

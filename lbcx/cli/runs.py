@@ -13,6 +13,8 @@ silently.
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from pathlib import Path
 
 import mlflow
@@ -21,6 +23,19 @@ import pandas as pd
 
 from lbcx.plots import K_FREE
 from lbcx.stats import fmt, seed_interval
+
+
+@contextlib.contextmanager
+def reading(store: str) -> Iterator[None]:
+    """Inside the block MLflow reads ``store``: the metric histories and artifacts of its runs are
+    fetched by run id from the tracking URI, so a report that loads two stores reads each run's from
+    its own."""
+    before = mlflow.get_tracking_uri()
+    mlflow.set_tracking_uri(store)
+    try:
+        yield
+    finally:
+        mlflow.set_tracking_uri(before)
 
 
 def finished_runs(store: str) -> tuple[pd.DataFrame, list[str]]:
