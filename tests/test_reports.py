@@ -102,7 +102,7 @@ def _fake_run(program: str, controller: str, lookahead: int, key: str, cost: flo
     return r.info.run_id
 
 
-def test_report_keeps_one_setting_per_program_and_names_the_rest(tmp_path):
+def test_report_keeps_one_setting_per_program_and_names_the_rest(tmp_path, capsys):
     store = f"sqlite:///{tmp_path}/mlflow.db"
     mlflow.set_tracking_uri(store)
     grid = [_fake_run("tou", c, k, "greensboro", 800.0 + k) for c, k in (("opt", 12), ("rbc", 12), ("mpc", 3))]
@@ -118,6 +118,13 @@ def test_report_keeps_one_setting_per_program_and_names_the_rest(tmp_path):
     assert set(load_runs(store)["run_id"]) == {*miami, m3}
     with pytest.raises(FileNotFoundError, match=r"--store sqlite:///\S+/typo.db: no such file"):
         load_runs(f"sqlite:///{tmp_path}/typo.db")
+    from lbcx.cli.reports import main
+
+    with pytest.raises(SystemExit):  # before any page is written
+        main(["report", "--store", store, "--robust-store", f"sqlite:///{tmp_path}/typo.db",
+              "--out", str(tmp_path / "r")])
+    assert f"--robust-store sqlite:///{tmp_path}/typo.db: no such file" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
 
 
 def test_default_run_alone_is_reported_with_its_opt_and_nothing_it_has_is_missing(tmp_path):
@@ -306,9 +313,13 @@ def test_tables_carry_intervals_over_seeds_and_paired_days(tmp_path, monkeypatch
                   tags={"val_days": "2020-07-25..2020-07-31 (7)"}, metrics={"val/cost_mean": 1.0})
     # A learner run made before the validation split (validated, no val_days tag) is left out.
     old = _fake_run("tou", "dpc", 3, "k", 5.0, -0.5, seed=0, metrics={"val/cost_mean": 1.0})
+    # Read while MLflow points at another store: each run's days come from its own, and the URI stays.
+    elsewhere = f"sqlite:///{tmp_path}/elsewhere.db"
+    mlflow.set_tracking_uri(elsewhere)
     runs = load_runs(store)
     assert old not in set(runs["run_id"]) and "chose their checkpoint on the test days" in runs.attrs["left_out"][0]
     made = tables(runs, tmp_path / "out")
+    assert mlflow.get_tracking_uri() == elsewhere
     dpc = made["rel_error"].set_index("controller").loc["dpc"]
     # mean 0.02, s = 0.01, t(0.975, 2) = 4.302653: half-width 0.0248414
     assert dpc["seeds"] == 3 and dpc["rel_error_vs_opt"] == pytest.approx(0.02)
@@ -498,7 +509,12 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
         load = getattr(reports, name)
         return lambda *a, **k: (reads.append(name), load(*a, **k))[1]
 
+    import lbcx.cli.runs as runs_module
+
     for name in ("load_runs", "load_condition_runs"):
         monkeypatch.setattr(reports, name, counted(name))
+    searched = []
+    search = runs_module.mlflow.search_runs
+    monkeypatch.setattr(runs_module.mlflow, "search_runs", lambda *a, **k: (searched.append(1), search(*a, **k))[1])
     reports.main(["results", "--store", store, "--robust-store", store, "--out", str(tmp_path / "pub")])
-    assert sorted(reads) == ["load_condition_runs", "load_runs"]
+    assert sorted(reads) == ["load_condition_runs", "load_runs"] and len(searched) == 2

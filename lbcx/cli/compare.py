@@ -10,11 +10,11 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import mlflow
 import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
+from lbcx.cli.runs import artifact
 from lbcx.plots import K_FREE, PROGRAMS
 from lbcx.stats import fmt, paired_interval, wins
 
@@ -28,14 +28,14 @@ def cell_label(controller: str, lookahead: object) -> str:
 
 
 def daily_costs(rel: pd.DataFrame) -> dict[Cell, pd.DataFrame]:
-    """Per cell of ``rel`` (one row per cell, its seeds' ``run_ids``): the test days' cost averaged
-    over the seeds, and the day's mean outdoor temperature; columns ``cost``, ``mean_T_oa``, by date."""
+    """Per cell of ``rel`` (one row per cell, its seeds' ``run_ids`` in its ``store``): the test days' cost
+    averaged over the seeds, and the day's mean outdoor temperature; columns ``cost``, ``mean_T_oa``, by date."""
     out = {}
     for _, r in rel.iterrows():
         frames = []
         for run_id in str(r["run_ids"]).split(","):
             try:
-                path = mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path="daily.csv")
+                path = artifact(run_id, r["store"], "daily.csv")
             except Exception as err:  # a run without artifacts is reported, not fatal
                 log.warning("run %s: no daily.csv (%s)", run_id, err)
                 continue

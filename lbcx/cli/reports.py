@@ -50,7 +50,7 @@ import pandas as pd
 
 from lbcx.cli import robustness
 from lbcx.cli.compare import daily_costs, find_cell, paper_claims, table_comparisons, table_wins
-from lbcx.cli.runs import finished_runs, load_condition_runs, load_runs, markdown, metric, reading, table_rel_error
+from lbcx.cli.runs import artifact, check_store, load_condition_runs, load_runs, markdown, metric, table_rel_error
 from lbcx.paper import TEST_S, TRAIN_S
 from lbcx.plots import K_FREE, PROGRAMS, fig_hottest_day, fig_rel_error, headless, save
 
@@ -109,7 +109,8 @@ def missing_runs(runs: pd.DataFrame, grid: dict[str, list[int]] | None = None) -
 
 def _write(df: pd.DataFrame, out: Path, stem: str) -> list[str]:
     """``stem.csv`` and ``stem.md``; no lookahead (K-free controllers) is an empty field in the CSV, "-" in the
-    Markdown; other missing values blank."""
+    Markdown; other missing values blank.  The runs' ``store`` is said once, in ``index.md``, not on every row."""
+    df = df.drop(columns="store", errors="ignore")
     df.to_csv(out / f"{stem}.csv", index=False)
     md = df.copy()
     if "lookahead" in md:
@@ -202,9 +203,9 @@ def _fig_learning_curves(runs: pd.DataFrame):
     import matplotlib.pyplot as plt
     import seaborn as sns
 
-    client = mlflow.MlflowClient()
     curves = []
     for _, r in runs[runs["controller"].isin(LEARNERS)].iterrows():
+        client = mlflow.MlflowClient(tracking_uri=r["store"])
         cost = client.get_metric_history(r["run_id"], "val/cost_mean")
         wall = {m.step: m.value for m in client.get_metric_history(r["run_id"], "train/wall_s")}
         curves += [{"controller": r["controller"], "program": r["program"], "run": r["run_id"],
@@ -237,11 +238,10 @@ def _figs_hottest(rel: pd.DataFrame, best: pd.DataFrame) -> dict[str, Any]:
         for who, row in pair:
             if not len(row):
                 continue
-            run_id = row["run_id"].iloc[0]
+            run_id, store = row["run_id"].iloc[0], row["store"].iloc[0]
             try:
-                traj = pd.read_parquet(mlflow.artifacts.download_artifacts(run_id=run_id,
-                                                                           artifact_path="trajectories.parquet"))
-                daily = pd.read_csv(mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path="daily.csv"))
+                traj = pd.read_parquet(artifact(run_id, store, "trajectories.parquet"))
+                daily = pd.read_csv(artifact(run_id, store, "daily.csv"))
             except Exception as err:  # a run without artifacts is reported, not fatal
                 log.warning("run %s: no trajectories (%s)", run_id, err)
                 continue
@@ -260,7 +260,7 @@ def _fig_pc_daily(rel: pd.DataFrame):
     days = []
     for _, r in rel[rel["program"] == "pc"].iterrows():
         try:
-            daily = pd.read_csv(mlflow.artifacts.download_artifacts(run_id=r["run_id"], artifact_path="daily.csv"))
+            daily = pd.read_csv(artifact(r["run_id"], r["store"], "daily.csv"))
         except Exception:
             continue
         k_free = r["controller"] in K_FREE
@@ -307,9 +307,8 @@ def report(store: str, out: Path, robust_store: str | None = None, preamble: tup
     if runs.empty:
         lines += ["No finished runs: run `python run.py -m +experiment=paper` (or `smoke`) first."]
     else:
-        with reading(store):  # the daily tables, trajectories and curves of ``store``'s runs
-            made = tables(runs, out)
-            names = [f"{k}.md" for k in made] + figures(runs, out)
+        made = tables(runs, out)
+        names = [f"{k}.md" for k in made] + figures(runs, out)
         lines += _entries(out, {name: CONTEXT.get(name) or (
             "Figures 9-11: the hottest test day." if "hottest" in name else
             "Test days on which the row's controller costs less than the column's (each at its best "
@@ -321,8 +320,7 @@ def report(store: str, out: Path, robust_store: str | None = None, preamble: tup
     lines += [f"- {m}" for m in missing] or ["None."]
     if condition_runs is None:
         condition_runs = load_condition_runs(robust_store or store)
-    with reading(robust_store or store):
-        lines += ["", *_robustness(condition_runs, out)]
+    lines += ["", *_robustness(condition_runs, out)]
     path = out / "index.md"
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -393,7 +391,7 @@ def main(argv: list[str] | None = None) -> None:
     try:
         runs = load_runs(args.store)
         if args.robust_store:
-            finished_runs(args.robust_store)
+            check_store(args.robust_store, "--robust-store")
     except FileNotFoundError as err:
         parser.error(str(err))
     for line in runs.attrs.get("left_out", []):
@@ -404,11 +402,10 @@ def main(argv: list[str] | None = None) -> None:
     if "report" in args.what:
         print(report(args.store, out, args.robust_store, runs=runs))
         return
-    with reading(args.store):
-        if "tables" in args.what:
-            tables(runs, out)
-        if "figures" in args.what:
-            figures(runs, out)
+    if "tables" in args.what:
+        tables(runs, out)
+    if "figures" in args.what:
+        figures(runs, out)
     print(out)
 
 

@@ -26,10 +26,8 @@ from lbcx.stats import fmt, seed_interval
 
 
 @contextlib.contextmanager
-def reading(store: str) -> Iterator[None]:
-    """Inside the block MLflow reads ``store``: the metric histories and artifacts of its runs are
-    fetched by run id from the tracking URI, so a report that loads two stores reads each run's from
-    its own."""
+def _reading(store: str) -> Iterator[None]:
+    """Inside the block MLflow's fluent API reads ``store``; the tracking URI before it is restored after."""
     before = mlflow.get_tracking_uri()
     mlflow.set_tracking_uri(store)
     try:
@@ -38,25 +36,36 @@ def reading(store: str) -> Iterator[None]:
         mlflow.set_tracking_uri(before)
 
 
+def check_store(store: str, option: str = "--store") -> None:
+    """A sqlite store that is not there is a typo: MLflow would create it empty, and the report say nothing."""
+    if store.startswith("sqlite:///") and not Path(store.removeprefix("sqlite:///")).is_file():
+        raise FileNotFoundError(f"{option} {store}: no such file (a new, empty store would report nothing)")
+
+
 def finished_runs(store: str) -> tuple[pd.DataFrame, list[str]]:
     """Every FINISHED run of the ``lbcx-*`` experiments, newest first, with columns ``controller``,
-    ``program``, ``lookahead`` (<NA> for the ``K_FREE`` controllers) and ``seed``; learner runs that
-    chose their checkpoint on the test days are left out, and the note naming them returned."""
-    if store.startswith("sqlite:///") and not Path(store.removeprefix("sqlite:///")).is_file():
-        raise FileNotFoundError(f"--store {store}: no such file (a new, empty store would report nothing)")
-    mlflow.set_tracking_uri(store)
-    exps = [e.experiment_id for e in mlflow.search_experiments() if e.name.startswith("lbcx-")]
-    if not exps:
-        return pd.DataFrame(), []
-    runs = mlflow.search_runs(experiment_ids=exps, filter_string="attributes.status = 'FINISHED'",
-                              order_by=["attributes.start_time DESC"])
+    ``program``, ``lookahead`` (<NA> for the ``K_FREE`` controllers), ``seed`` and ``store`` (where its
+    metric histories and artifacts are fetched from: :func:`artifact`); learner runs that chose their
+    checkpoint on the test days are left out, and the note naming them returned.  MLflow's tracking URI
+    is left as it was."""
+    check_store(store)
+    with _reading(store):
+        exps = [e.experiment_id for e in mlflow.search_experiments() if e.name.startswith("lbcx-")]
+        runs = mlflow.search_runs(experiment_ids=exps, filter_string="attributes.status = 'FINISHED'",
+                                  order_by=["attributes.start_time DESC"]) if exps else pd.DataFrame()
     if runs.empty:
         return runs, []
     runs = runs.rename(columns={"tags.controller": "controller", "tags.program": "program"})
     runs, left_out = _without_test_selected(runs)
     runs["lookahead"] = runs["tags.lookahead"].astype(int).astype("Int64").mask(runs["controller"].isin(K_FREE))
     runs["seed"] = runs["tags.seed"].fillna(0).astype(int) if "tags.seed" in runs else 0
+    runs["store"] = store
     return runs, left_out
+
+
+def artifact(run_id: str, store: str, path: str) -> str:
+    """A local copy of the artifact ``path`` of run ``run_id``, fetched from its ``store``."""
+    return mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path=path, tracking_uri=store)
 
 
 def load_runs(store: str) -> pd.DataFrame:
@@ -209,8 +218,8 @@ def table_rel_error(runs: pd.DataFrame) -> pd.DataFrame:
     """Relative error vs OPT per program, controller and lookahead (Figure 7's numbers): the mean over
     the cell's seeds, its 95% interval (``rel_low``, ``rel_high``; none for one seed), ``seeds`` and each
     seed's error (``rel_by_seed``, comma-separated);
-    ``run_id`` is the newest seed's run, ``run_ids`` all of them."""
-    per_run = runs[["program", "controller", "lookahead", "run_id"]].assign(
+    ``run_id`` is the newest seed's run, ``run_ids`` all of them, ``store`` the store they are in."""
+    per_run = runs[["program", "controller", "lookahead", "run_id", "store"]].assign(
         rel=metric(runs, "test/rel_error_vs_opt").to_numpy(), cost=metric(runs, "test/cost_mean").to_numpy(),
         tpd=metric(runs, "test/time_per_day_s").to_numpy())
     rows = []
@@ -221,9 +230,9 @@ def table_rel_error(runs: pd.DataFrame) -> pd.DataFrame:
                      "rel_by_seed": ",".join(f"{v:.6g}" for v in g["rel"].dropna()),
                      "rel_error (95% CI over seeds)": fmt(mean, low, high, 4), "cost_mean": g["cost"].mean(),
                      "time_per_day_s": g["tpd"].mean(), "run_id": g["run_id"].iloc[0],
-                     "run_ids": ",".join(g["run_id"])})
+                     "run_ids": ",".join(g["run_id"]), "store": g["store"].iloc[0]})
     out = pd.DataFrame(rows, columns=["program", "controller", "lookahead", "rel_error_vs_opt", "rel_low", "rel_high",
                                       "seeds", "rel_by_seed", "rel_error (95% CI over seeds)", "cost_mean",
-                                      "time_per_day_s", "run_id", "run_ids"])
+                                      "time_per_day_s", "run_id", "run_ids", "store"])
     out["lookahead"] = out["lookahead"].astype("Int64")
     return out.reset_index(drop=True)
