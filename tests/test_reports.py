@@ -124,6 +124,12 @@ def test_report_keeps_one_setting_per_program_and_names_the_rest(tmp_path, capsy
         main(["report", "--store", store, "--robust-store", f"sqlite:///{tmp_path}/typo.db",
               "--out", str(tmp_path / "r")])
     assert f"--robust-store sqlite:///{tmp_path}/typo.db: no such file" in capsys.readouterr().err
+    empty = f"sqlite:///{tmp_path}/empty.db"
+    mlflow.set_tracking_uri(empty)
+    mlflow.search_experiments()  # a store with no runs
+    with pytest.raises(SystemExit):
+        main(["tables", "--store", empty, "--out", str(tmp_path / "r")])
+    assert f"--store {empty}: no finished lbcx runs to make tables or figures of" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
 
 

@@ -394,6 +394,8 @@ def main(argv: list[str] | None = None) -> None:
             check_store(args.robust_store, "--robust-store")
     except FileNotFoundError as err:
         parser.error(str(err))
+    if runs.empty and {"tables", "figures"} & set(args.what):
+        parser.error(f"--store {args.store}: no finished lbcx runs to make tables or figures of")
     for line in runs.attrs.get("left_out", []):
         log.warning("left out of the report: %s", line)
     if "results" in args.what:
