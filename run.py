@@ -27,9 +27,10 @@ log = logging.getLogger("lbcx")
 def main(cfg: DictConfig) -> None:
     from hydra.core.hydra_config import HydraConfig
 
-    from lbcx import threads, tracking
+    from lbcx import tracking
     from lbcx.app import ConfigError, run
     from lbcx.data import DataError
+    from lbcx.resources import threads
 
     # The store as the launching shell named it: a relative sqlite path is the launch folder's, also in
     # a Ray task running in the folder `ray start` ran in (hydra/launcher=ray).

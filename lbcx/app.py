@@ -34,21 +34,22 @@ from hydra.utils import get_object, instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from lbcx import config as schema
-from lbcx import memory, tracking
+from lbcx import tracking
 from lbcx.building.physics import N_ACTIONS, Building
 from lbcx.data import GainsModel, Inputs, load_inputs, select_days
 from lbcx.data.series import STEPS_PER_DAY
 from lbcx.forecast import PERFECT, Forecast
 from lbcx.identify import Fit, Trajectories, save_model
 from lbcx.identify.protocol import Exact, Source
-from lbcx.metrics import daily_kpis, solver_metrics
+from lbcx.learning.trainers import SCHEMAS, NoTrainer
+from lbcx.loop.metrics import daily_kpis, solver_metrics
+from lbcx.loop.simulate import Rollout, simulate
 from lbcx.plant import EXACT, Sensors
-from lbcx.plots import K_FREE, fig_hottest_day, headless, save
 from lbcx.programs import Program
+from lbcx.resources import memory
+from lbcx.resources.threads import use_threads
 from lbcx.scenario import Scenario, make_scenario
-from lbcx.simulate import Rollout, simulate
-from lbcx.threads import use_threads
-from lbcx.trainers import SCHEMAS, NoTrainer
+from lbcx.tracking.plots import K_FREE, fig_hottest_day, headless, save
 
 log = logging.getLogger(__name__)
 #: The model source of an experiment built without one (the published model).
@@ -126,7 +127,7 @@ def _check_shape(cfg: DictConfig) -> None:
 def _trainer_problem(cfg: DictConfig) -> str | None:
     """The trainer against the one its controller reads (a trainer it does not use would be ignored,
     yet be part of the config hash: the same run twice under two hashes).  Its keys and types were
-    checked by Hydra against the trainer's own schema (:mod:`lbcx.trainers`)."""
+    checked by Hydra against the trainer's own schema (:mod:`lbcx.learning.trainers`)."""
     wanted = schema.trainer_schema(cfg.controller)
     given = OmegaConf.get_type(cfg.trainer)
     name = cfg.trainer.get("name", "none")
@@ -566,7 +567,7 @@ def fit(exp: Experiment, controller: Any) -> dict[str, float]:
     """Train a learner on the training days, choosing its checkpoint on the validation days (never the
     test days: they are touched once, by :func:`evaluate`); its seconds (``train/time_s``) and, for a
     learner that trained (rather than loaded a checkpoint), the peak resident memory of the training
-    process (``train/peak_rss_gb``, :mod:`lbcx.memory`; RLlib's env runners not counted) and what the
+    process (``train/peak_rss_gb``, :mod:`lbcx.resources.memory`; RLlib's env runners not counted) and what the
     learner reports of its curve (``train_summary``: e.g. RLC's env steps per second).  A controller
     that does not train logs no training time (Table 2 leaves its cell blank)."""
     if not hasattr(controller, "fit"):

@@ -4,7 +4,7 @@
 YAML file and command-line override is merged onto these dataclasses: a
 misspelt key (``lookahed: 3``, ``days.tset``) or a wrong type
 (``lookahead=abc``) is refused by Hydra with the key named, before any data
-is loaded.  Each trainer has its own schema (:mod:`lbcx.trainers`), selected by
+is loaded.  Each trainer has its own schema (:mod:`lbcx.learning.trainers`), selected by
 its YAML file.  The groups whose content is a ``_target_`` and its arguments
 (building, program, controller) are typed ``Any`` here; their keys are checked
 against the signature of the target by :func:`check_target_keys`.
@@ -23,7 +23,7 @@ from hydra.core.config_store import ConfigStore
 from hydra.utils import get_object
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-from lbcx.trainers import SCHEMAS
+from lbcx.learning.trainers import SCHEMAS
 
 #: Keys Hydra's ``instantiate`` reads itself.
 HYDRA_KEYS = {"_target_", "_partial_", "_convert_", "_recursive_", "_args_"}
@@ -103,7 +103,7 @@ class LbcxConfig:
     baseline: bool = True
     #: Processes the test days are spread over (independent closed loops); 1 = in process.
     workers: int = 1
-    #: torch and BLAS threads of this job; None: the cores it was given (lbcx.threads.cores_given).
+    #: torch and BLAS threads of this job; None: the cores it was given (lbcx.resources.threads.cores_given).
     threads: int | None = None
     #: Re-run even when the store has a FINISHED run with the same config (tag config_hash).
     force: bool = False

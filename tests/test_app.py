@@ -308,11 +308,11 @@ def test_a_jobs_threads_do_not_leak_into_the_next_job_of_the_process(monkeypatch
     its child processes) is not taken as the next job's share."""
     import importlib
 
-    import lbcx.threads
+    import lbcx.resources.threads
 
-    saved = (lbcx.threads._LAUNCHER_THREADS, lbcx.threads._job_threads)
+    saved = (lbcx.resources.threads._LAUNCHER_THREADS, lbcx.resources.threads._job_threads)
     monkeypatch.setenv("OMP_NUM_THREADS", "3")
-    th = importlib.reload(lbcx.threads)  # as a loky worker started with 3 threads imports it
+    th = importlib.reload(lbcx.resources.threads)  # as a loky worker started with 3 threads imports it
     try:
         assert th.cores_given() == 3 and th.use_threads(1) == 1 and th.per_worker(1) == 1
         assert th.cores_given() == 3 and th.use_threads(None) == 3 and th.per_worker(2) == 1
@@ -327,7 +327,7 @@ def test_plain_runs_side_by_side_split_the_cores(tmp_path, monkeypatch):
     counts, and its file goes."""
     import torch
 
-    import lbcx.threads as th
+    import lbcx.resources.threads as th
 
     monkeypatch.setattr(th, "_job_threads", th._job_threads)  # restored after, with the pools below
     monkeypatch.setattr(th, "_auto", th._auto)
@@ -335,7 +335,7 @@ def test_plain_runs_side_by_side_split_the_cores(tmp_path, monkeypatch):
     monkeypatch.setattr(th, "JOBS_DIR", tmp_path / "jobs")
     monkeypatch.setattr(th, "_LAUNCHER_THREADS", "")
     monkeypatch.setattr(th.os, "sched_getaffinity", lambda pid: {0, 1})
-    other = subprocess.Popen([sys.executable, "-c", "import sys, time; import lbcx.threads as th; "
+    other = subprocess.Popen([sys.executable, "-c", "import sys, time; import lbcx.resources.threads as th; "
                               "th.JOBS_DIR = th.Path(sys.argv[1]); job = th.registered(); job.__enter__(); "
                               "print('held', flush=True); time.sleep(60)", str(tmp_path / "jobs")],
                              stdout=subprocess.PIPE, text=True)

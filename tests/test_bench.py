@@ -46,7 +46,7 @@ def test_bench_learner_sections_get_the_seeds_from_first_seed_on(monkeypatch):
 
 
 def test_bench_keeps_the_last_checkpoint_of_a_training():
-    from lbcx import training
+    from lbcx.learning import training
 
     class Counter:
         def __init__(self):

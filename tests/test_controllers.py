@@ -12,8 +12,8 @@ from lbcx.controllers.opt import OPT
 from lbcx.controllers.rbc import RBC, grid_search, setpoint_profile
 from lbcx.controllers.replay import Replay, write_schedule
 from lbcx.data import DataError
-from lbcx.metrics import daily_kpis
-from lbcx.simulate import simulate
+from lbcx.loop.metrics import daily_kpis
+from lbcx.loop.simulate import simulate
 
 
 class RandomSchedule:

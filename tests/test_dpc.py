@@ -10,8 +10,8 @@ import torch
 from lbcx.app import compose_config, run
 from lbcx.controllers.constant import Constant
 from lbcx.controllers.dpc import DPC, rollout, to_batch
-from lbcx.features import Features
-from lbcx.simulate import simulate
+from lbcx.learning.features import Features
+from lbcx.loop.simulate import simulate
 
 
 def test_features_layout_and_padding(short_tou, building):
@@ -183,9 +183,9 @@ def test_bad_checkpoint_is_one_clear_error(tmp_path, monkeypatch):
 
 
 def test_settings_are_checked_against_the_trainer_schema_and_the_program_sizes(building):
-    """A learner built in Python gets its trainer's defaults from lbcx.trainers, refuses unknown
+    """A learner built in Python gets its trainer's defaults from lbcx.learning.trainers, refuses unknown
     trainer keys, and refuses a program its hidden_by_program does not size."""
-    from lbcx.trainers import DPCTrainer
+    from lbcx.learning.trainers import DPCTrainer
 
     d = DPC(building, "tou", 3, hidden=[8], trainer={"epochs": 3}, progress=False)
     assert d.cfg["epochs"] == 3 and d.cfg["lr"] == DPCTrainer().lr and "name" not in d.cfg

@@ -9,7 +9,7 @@ from gymnasium.utils.env_checker import check_env
 
 from lbcx.controllers.constant import Constant
 from lbcx.envs import ENV_ID, SmallOfficeEnv, SmallOfficeVecEnv
-from lbcx.simulate import simulate
+from lbcx.loop.simulate import simulate
 
 
 def test_env_checker_passes(short_tou, building):

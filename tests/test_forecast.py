@@ -9,9 +9,9 @@ from lbcx.app import build, compose_config
 from lbcx.controllers.mpc import MPC
 from lbcx.data import select_days
 from lbcx.forecast import Noisy, Perfect, Persistence
+from lbcx.loop.simulate import simulate
 from lbcx.programs import TOU
 from lbcx.scenario import make_scenario
-from lbcx.simulate import simulate
 
 
 def _obs(sc, building, t, K):

@@ -12,8 +12,8 @@ from lbcx.identify import identify, load_trajectories
 from lbcx.identify.data import from_frame
 from lbcx.identify.fit import coefficients
 from lbcx.identify.model_file import save_model
+from lbcx.loop.simulate import simulate
 from lbcx.plant import Perturbed
-from lbcx.simulate import simulate
 
 
 class RandomFlows(Constant):

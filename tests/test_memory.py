@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lbcx.memory import peak_rss_gb, reset_peak
+from lbcx.resources.memory import peak_rss_gb, reset_peak
 
 
 @pytest.mark.skipif(not Path("/proc/self/clear_refs").exists(), reason="needs Linux's /proc")

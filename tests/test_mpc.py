@@ -15,9 +15,9 @@ from lbcx.controllers.opt import OPT
 from lbcx.controllers.rbc import RBC
 from lbcx.controllers.receding import RecedingHorizon
 from lbcx.data import select_days
+from lbcx.loop.simulate import simulate
 from lbcx.programs import PC, TOU
 from lbcx.scenario import make_scenario
-from lbcx.simulate import simulate
 from lbcx.solvers.convex import build_convex_problem, solve_convex, sparse_values
 from lbcx.solvers.horizon import Plan, window
 

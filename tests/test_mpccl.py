@@ -11,9 +11,9 @@ from lbcx.app import compose_config, run
 from lbcx.controllers.mpcc import MPCC
 from lbcx.controllers.mpccl import MPCCL, horizons, terminal_window
 from lbcx.data import select_days
+from lbcx.loop.simulate import simulate
 from lbcx.programs import TOU
 from lbcx.scenario import make_scenario
-from lbcx.simulate import simulate
 
 
 @pytest.fixture(scope="module")

@@ -73,7 +73,7 @@ def test_weights_travel_together_from_building_and_program(inputs):
 
     from lbcx.building.physics import Weights
     from lbcx.controllers.constant import Constant
-    from lbcx.simulate import simulate
+    from lbcx.loop.simulate import simulate
 
     days = select_days("2020-08-03", "2020-08-03")
     mu7 = replace(inputs, building=replace(inputs.building, comfort_penalty=7.0))

@@ -450,7 +450,7 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
     on one and 6% on the other, so 4% pooled over the building-days, with the t interval over the two
     buildings; DPC trained with domain randomisation and DPC on an identified model are cells of their own;
     runs with noisy sensors a condition of their own, and published pages say where they came from."""
-    from lbcx.stats import seed_interval
+    from lbcx.cli.stats import seed_interval
 
     monkeypatch.chdir(tmp_path)
     store = f"sqlite:///{tmp_path}/mlflow.db"

@@ -1,4 +1,4 @@
-"""The shared epoch loop (lbcx.training): a run interrupted and resumed is the run that was not."""
+"""The shared epoch loop (lbcx.learning.training): a run interrupted and resumed is the run that was not."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from lbcx import training
+from lbcx.learning import training
 
 TARGETS = torch.tensor([[1.0, -2.0], [3.0, 0.5], [-1.0, 4.0], [2.0, 2.0]])
 CFG = {"epochs": 6, "val_every": 2, "checkpoint_every": 1}
@@ -102,7 +102,7 @@ def test_a_resumed_run_is_the_uninterrupted_run(monkeypatch):
 
 def test_plateau_waits_for_its_checks_and_counts_only_real_improvements():
     """Stop when the last N validation costs all fail to beat the best before them by more than tol."""
-    from lbcx.training import curve_summary, plateaued
+    from lbcx.learning.training import curve_summary, plateaued
 
     def rows(vals):
         return [{"wall_s": 10.0 * i, "env_steps": 100.0 * i, **({} if v is None else {"val/cost_mean": v})}

@@ -69,18 +69,18 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from lbcx import memory
 from lbcx.app import build, compose_config
+from lbcx.cli.paper import TRAIN_S, paper_test_s
+from lbcx.cli.stats import fmt, seed_interval
 from lbcx.controllers.constant import Constant
 from lbcx.controllers.mpc import MPC
 from lbcx.controllers.mpcc import MPCC
 from lbcx.controllers.opt import OPT
-from lbcx.paper import TRAIN_S, paper_test_s
-from lbcx.simulate import simulate
+from lbcx.learning.trainers import MPCCLTrainer
+from lbcx.learning.training import score
+from lbcx.loop.simulate import simulate
+from lbcx.resources import memory
 from lbcx.solvers.nlp import build_day_problem
-from lbcx.stats import fmt, seed_interval
-from lbcx.trainers import MPCCLTrainer
-from lbcx.training import score
 
 SECTIONS = ("opt", "sim", "mpc", "dpc", "parallel", "mpccl", "rlc", "identify")
 ROOT = Path(__file__).resolve().parents[2]

@@ -14,8 +14,8 @@ import numpy as np
 
 from lbcx.app import build, compose_config
 from lbcx.controllers.constant import Constant
+from lbcx.loop.simulate import simulate
 from lbcx.scenario import make_scenario
-from lbcx.simulate import simulate
 
 
 def main(overrides: list[str]) -> str:

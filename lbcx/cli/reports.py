@@ -50,9 +50,9 @@ import pandas as pd
 
 from lbcx.cli import robustness
 from lbcx.cli.compare import daily_costs, find_cell, paper_claims, table_comparisons, table_wins
+from lbcx.cli.paper import TEST_S, TRAIN_S
 from lbcx.cli.runs import artifact, check_store, load_condition_runs, load_runs, markdown, metric, table_rel_error
-from lbcx.paper import TEST_S, TRAIN_S
-from lbcx.plots import K_FREE, PROGRAMS, fig_hottest_day, fig_rel_error, headless, save
+from lbcx.tracking.plots import K_FREE, PROGRAMS, fig_hottest_day, fig_rel_error, headless, save
 
 log = logging.getLogger(__name__)
 

@@ -30,8 +30,8 @@ import pandas as pd
 
 from lbcx.cli.compare import Cell, cell_label, compare, daily_costs, find_cell, hottest_fifth
 from lbcx.cli.runs import markdown, table_rel_error
-from lbcx.plots import ORDER, PROGRAMS, headless, legend_below, save
-from lbcx.stats import fmt, seed_interval
+from lbcx.cli.stats import fmt, seed_interval
+from lbcx.tracking.plots import ORDER, PROGRAMS, headless, legend_below, save
 
 #: The pseudo-condition of the perfect condition's runs scored on the hottest fifth of their test days.
 HOTTEST = "perfect, hottest fifth"

@@ -21,8 +21,8 @@ import mlflow
 import numpy as np
 import pandas as pd
 
-from lbcx.plots import K_FREE
-from lbcx.stats import fmt, seed_interval
+from lbcx.cli.stats import fmt, seed_interval
+from lbcx.tracking.plots import K_FREE
 
 
 @contextlib.contextmanager
@@ -139,7 +139,7 @@ def load_condition_runs(store: str) -> pd.DataFrame:
 
 #: Controllers whose runs do not depend on the model they are given (OPT plans on the plant itself).
 MODEL_FREE = ("opt", "rbc", "replay", "constant")
-#: The trainer keys of domain randomisation (lbcx.trainers.DPCTrainer): a run with one > 0 is its own cell.
+#: The trainer keys of domain randomisation (lbcx.learning.trainers.DPCTrainer): a run with one > 0 is its own cell.
 RANDOMIZE = ("trainer.randomize_dynamics", "trainer.randomize_gains", "trainer.randomize_T0_k")
 
 

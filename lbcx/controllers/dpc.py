@@ -1,6 +1,6 @@
 """DPC: differentiable predictive control (paper sections 3.5, 4.3; eq. 13).
 
-A policy network maps the features of eq. 14 (:mod:`lbcx.features`) to an
+A policy network maps the features of eq. 14 (:mod:`lbcx.learning.features`) to an
 action in the box.  It is trained offline by rolling it out in closed loop
 through the *exact* plant written in torch (the one physics of
 :mod:`lbcx.building.physics`) over whole training days, batched, and
@@ -31,15 +31,15 @@ import numpy as np
 import torch
 from torch import nn
 
-from lbcx import training
 from lbcx.building import physics as phy
 from lbcx.building.backends import get_ops
 from lbcx.building.physics import Building
 from lbcx.controllers.policy import PolicyLearner
-from lbcx.features import Features
+from lbcx.learning import training
+from lbcx.learning.features import Features
+from lbcx.learning.trainers import DPCTrainer
 from lbcx.plant import draw
 from lbcx.scenario import Observation, Scenario
-from lbcx.trainers import DPCTrainer
 
 log = logging.getLogger(__name__)
 TORCH = get_ops("torch")

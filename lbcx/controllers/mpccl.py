@@ -39,15 +39,15 @@ from typing import Any, ClassVar
 import numpy as np
 import torch
 
-from lbcx import training
 from lbcx.building import physics as phy
 from lbcx.building.backends import get_ops
 from lbcx.building.physics import N_ZONES
 from lbcx.controllers.mpcc import MPCC
+from lbcx.learning import training
+from lbcx.learning.trainers import MPCCLTrainer
 from lbcx.scenario import Scenario
 from lbcx.solvers.convex import build_convex_problem, solve_convex, sparse_values
 from lbcx.solvers.horizon import Plan, Window, padded, window
-from lbcx.trainers import MPCCLTrainer
 
 log = logging.getLogger(__name__)
 

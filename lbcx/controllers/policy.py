@@ -1,9 +1,9 @@
 """What the learned policies (DPC, RLC) share: their config fields, their features, their trainer.
 
-Both map the eq.-14 features (:mod:`lbcx.features`) to an action through a
+Both map the eq.-14 features (:mod:`lbcx.learning.features`) to an action through a
 network sized per program (``hidden_by_program``, set in the controller's YAML),
 are trained by their ``trainer`` config (over the class's ``trainer_schema``,
-:mod:`lbcx.trainers`), and can skip training by loading the best checkpoint of
+:mod:`lbcx.learning.trainers`), and can skip training by loading the best checkpoint of
 an earlier run.
 """
 
@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from lbcx.building.physics import Building
-from lbcx.features import Features
-from lbcx.training import trainer_config
+from lbcx.learning.features import Features
+from lbcx.learning.training import trainer_config
 
 
 @dataclass

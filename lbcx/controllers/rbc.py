@@ -21,9 +21,9 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from lbcx.building.physics import N_ZONES, Building
+from lbcx.learning.trainers import RBCGridTrainer
 from lbcx.programs import _minutes
 from lbcx.scenario import Observation, Scenario
-from lbcx.trainers import RBCGridTrainer
 
 
 def setpoint_profile(setpoints: Sequence[Sequence[Any]], times: pd.DatetimeIndex) -> np.ndarray:
@@ -146,7 +146,7 @@ def grid_search(building: Building, train: Scenario, event_start: str, grid: RBC
     Reproducible: the grid is enumerated in a fixed order and ties keep the
     first candidate.
     """
-    from lbcx.simulate import simulate  # local: the simulator imports controllers' base
+    from lbcx.loop.simulate import simulate  # local: the simulator imports controllers' base
 
     grid = grid or RBCGrid()
     rows = []

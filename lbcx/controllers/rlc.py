@@ -17,8 +17,8 @@ env runners are actors of that cluster, owned by the job and stopped with it.
 The test evaluation runs the deterministic (mean) action of the trained
 policy through the same simulator as every other controller.  Curves,
 checkpoints (RLlib's own checkpoint directory plus the curve so far), best-of,
-resume and evaluation from a run id follow :mod:`lbcx.training`'s conventions.
-RLC keeps its own loop rather than :func:`lbcx.training.train` because RLlib's
+resume and evaluation from a run id follow :mod:`lbcx.learning.training`'s conventions.
+RLC keeps its own loop rather than :func:`lbcx.learning.training.train` because RLlib's
 ``Algorithm`` owns the optimiser, the samplers and a checkpoint directory that a
 state dict cannot hold, and its budget is iterations, environment steps or wall
 seconds rather than epochs.
@@ -43,9 +43,9 @@ from tqdm.auto import tqdm
 from lbcx.building.physics import N_ACTIONS
 from lbcx.controllers.policy import PolicyLearner
 from lbcx.envs.building import unit_to_box
+from lbcx.learning.trainers import PPOTrainer
+from lbcx.learning.training import artifact_path, curve_summary, metrics, plateaued, score
 from lbcx.scenario import Observation, Scenario
-from lbcx.trainers import PPOTrainer
-from lbcx.training import artifact_path, curve_summary, metrics, plateaued, score
 
 log = logging.getLogger(__name__)
 
@@ -259,7 +259,7 @@ class RLC(PolicyLearner):
         return bool(done_it or done_steps or done_wall)
 
     def evaluate(self, scenario: Scenario) -> float:
-        from lbcx.simulate import simulate
+        from lbcx.loop.simulate import simulate
 
         return float(simulate(self, scenario, self.building, self.lookahead).daily_cost.mean())
 
@@ -300,6 +300,6 @@ def _set_initial_log_std(algo: Any, value: float) -> None:
 
 
 def _metrics(row: dict[str, float]) -> dict[str, float]:
-    """The learning-curve metrics of :func:`lbcx.training.metrics`, plus env steps (none NaN)."""
+    """The learning-curve metrics of :func:`lbcx.learning.training.metrics`, plus env steps (none NaN)."""
     out = {k: float(v) for k, v in metrics(row).items() if np.isfinite(v)}
     return out | {"train/env_steps": float(row["env_steps"])}

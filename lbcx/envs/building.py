@@ -1,6 +1,6 @@
 """The small office as Gymnasium environments: one episode is one day.
 
-* observation: the feature vector of eq. 14 (:mod:`lbcx.features`, the one
+* observation: the feature vector of eq. 14 (:mod:`lbcx.learning.features`, the one
   DPC uses), float32;
 * action: the 6-D box normalised to ``[-1, 1]`` (clipped, then scaled to
   ``[lb, ub]``), so off-the-shelf policies with Gaussian heads fit it;
@@ -27,7 +27,7 @@ import numpy as np
 
 from lbcx.building import physics as phy
 from lbcx.building.physics import N_ACTIONS, Building
-from lbcx.features import Features
+from lbcx.learning.features import Features
 from lbcx.scenario import Scenario
 
 
@@ -43,7 +43,7 @@ def box_to_unit(building: Building, u: np.ndarray) -> np.ndarray:
 
 
 def _spaces(features: Features) -> tuple[gym.spaces.Box, gym.spaces.Box]:
-    # Features are scaled to O(1) (lbcx.features.FeatureScales); the bound only guards against nonsense.
+    # Features are scaled to O(1) (lbcx.learning.features.FeatureScales); the bound only guards against nonsense.
     return (gym.spaces.Box(-100.0, 100.0, (features.size,), np.float32),
             gym.spaces.Box(-1.0, 1.0, (N_ACTIONS,), np.float32))
 

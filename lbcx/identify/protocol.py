@@ -34,8 +34,8 @@ from tqdm.auto import tqdm
 from lbcx.building.physics import Building
 from lbcx.identify.data import Trajectories
 from lbcx.identify.fit import METHODS, Fit, identify
+from lbcx.loop.simulate import Rollout, concat
 from lbcx.scenario import Scenario
-from lbcx.simulate import Rollout, concat
 
 #: ``operate(operator, days)``: the trajectories of the building under that controller on its first days.
 Operate = Callable[[str, int | None], Trajectories]

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from lbcx.building.physics import band_deviation
-from lbcx.simulate import Rollout
+from lbcx.loop.simulate import Rollout
 
 KPIS = ("cost", "energy_cost", "comfort_cost", "pc_cost", "energy_kwh", "discomfort_kh", "peak_kw",
         "limit_excess_kwh", "time_per_day_s")

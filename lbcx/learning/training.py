@@ -30,7 +30,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from lbcx import threads
+from lbcx.resources import threads
 
 log = logging.getLogger(__name__)
 
@@ -95,7 +95,7 @@ def train(learner: Trainable, epoch_fn: Callable[[int, np.random.Generator], lis
 
 
 def trainer_config(trainer: Any, schema: type) -> dict[str, Any]:
-    """The learner's ``trainer`` config over its schema's defaults (:mod:`lbcx.trainers`); unknown keys
+    """The learner's ``trainer`` config over its schema's defaults (:mod:`lbcx.learning.trainers`); unknown keys
     are refused by name (Hydra refuses them first in a run; this covers learners built in Python)."""
     defaults = {k: v for k, v in dataclasses.asdict(schema()).items() if k != "name"}
     given = {k: v for k, v in dict(trainer or {}).items() if k != "name"}

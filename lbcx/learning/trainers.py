@@ -4,7 +4,7 @@
 ``conf/trainer/<name>.yaml`` selects it and may override values.  Hydra then refuses a misspelt
 key (``trainer.epoch=3``) or a wrong type (``trainer.lr=fast``) itself, before any work.  A learner
 names its schema (``trainer_schema``) and reads its settings through
-:func:`lbcx.training.trainer_config`, so a learner built in Python gets the same defaults.
+:func:`lbcx.learning.training.trainer_config`, so a learner built in Python gets the same defaults.
 """
 
 from __future__ import annotations
@@ -117,7 +117,7 @@ class PPOTrainer:
     #: The value loss is clipped here and weighted by vf_loss_coeff; PPO learns from reward_scale x
     #: (-stage cost), so that a day's return is O(10), not O(1000) (curves stay in cost units).  The
     #: observations need no running normalisation: the features are scaled to O(1) by fixed,
-    #: documented constants (lbcx.features.FeatureScales), the same at training and test time.
+    #: documented constants (lbcx.learning.features.FeatureScales), the same at training and test time.
     vf_clip_param: float = 10.0
     vf_loss_coeff: float = 1.0
     reward_scale: float = 0.01

@@ -18,8 +18,8 @@ from tqdm.auto import tqdm
 
 from lbcx.building import physics as phy
 from lbcx.building.physics import ACTION_NAMES, COST_TERMS, N_ACTIONS, Building
+from lbcx.resources.threads import per_worker
 from lbcx.scenario import Controller, Scenario
-from lbcx.threads import per_worker
 
 
 @dataclass
