@@ -509,18 +509,14 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
     # make results reads each store once: the runs it has loaded are the ones the report is written from.
     import lbcx.cli.reports as reports
 
-    reads = []
+    calls = []
 
-    def counted(name):
-        load = getattr(reports, name)
-        return lambda *a, **k: (reads.append(name), load(*a, **k))[1]
-
-    import lbcx.cli.runs as runs_module
+    def counted(owner, name):
+        call = getattr(owner, name)
+        monkeypatch.setattr(owner, name, lambda *a, **k: (calls.append(name), call(*a, **k))[1])
 
     for name in ("load_runs", "load_condition_runs"):
-        monkeypatch.setattr(reports, name, counted(name))
-    searched = []
-    search = runs_module.mlflow.search_runs
-    monkeypatch.setattr(runs_module.mlflow, "search_runs", lambda *a, **k: (searched.append(1), search(*a, **k))[1])
+        counted(reports, name)
+    counted(mlflow, "search_runs")  # each store's runs searched once
     reports.main(["results", "--store", store, "--robust-store", store, "--out", str(tmp_path / "pub")])
-    assert sorted(reads) == ["load_condition_runs", "load_runs"] and len(searched) == 2
+    assert sorted(calls) == ["load_condition_runs", "load_runs", "search_runs", "search_runs"]
