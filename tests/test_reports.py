@@ -24,10 +24,25 @@ def test_wall_time_sums_each_controllers_runs_and_spans_the_grid():
                          "end_time": [t0 + pd.Timedelta(30, "s"), t0 + pd.Timedelta(150, "s"),
                                       t0 + pd.Timedelta(900, "s")]})
     t = table_wall_time(runs).set_index("controller")
-    assert list(t.index) == ["opt", "mpc", "all", "first start to last end"]
+    assert list(t.index) == ["opt", "mpc", "all", "with a run going", "first start to last end"]
     assert t.loc["mpc", "runs"] == 2 and t.loc["mpc", "minutes"] == pytest.approx(390 / 60)
     assert t.loc["mpc", "longest_run_s"] == 300 and t.loc["all", "minutes"] == pytest.approx(420 / 60)
+    assert t.loc["with a run going", "minutes"] == pytest.approx(420 / 60)
     assert t.loc["first start to last end", "minutes"] == pytest.approx(15)
+
+
+def test_wall_time_counts_overlapping_runs_once_and_skips_pauses():
+    """Two jobs at once, then a pause of an hour (a grid resumed later): the time with a run going is
+    the union of the runs' intervals, 0-100 s and 200-300 s of the first launch and 10 minutes after it."""
+    t0 = pd.Timestamp("2026-12-19 10:00")
+    sec = [pd.Timedelta(x, "s") for x in (0, 100, 60, 80, 200, 300, 3900, 4500)]
+    runs = pd.DataFrame({"controller": ["rlc"] * 4,
+                         "start_time": [t0 + sec[0], t0 + sec[2], t0 + sec[4], t0 + sec[6]],
+                         "end_time": [t0 + sec[1], t0 + sec[3], t0 + sec[5], t0 + sec[7]]})
+    t = table_wall_time(runs).set_index("controller")
+    assert t.loc["all", "minutes"] == pytest.approx((100 + 20 + 100 + 600) / 60)
+    assert t.loc["with a run going", "minutes"] == pytest.approx((100 + 100 + 600) / 60)
+    assert t.loc["first start to last end", "minutes"] == pytest.approx(75)
 
 
 @pytest.mark.slow

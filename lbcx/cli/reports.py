@@ -121,13 +121,23 @@ def _write(df: pd.DataFrame, out: Path, stem: str) -> list[str]:
 
 def table_wall_time(runs: pd.DataFrame) -> pd.DataFrame:
     """How long the runs took, per controller: how many, minutes in all (each run from its start to its
-    end), the mean and the longest run; then every controller together, and the time from the first
-    run's start to the last one's end (which includes any pause between launches)."""
+    end), the mean and the longest run; then every controller together, the time during which at least
+    one run was going (the grid's wall time, however many jobs ran at once and however often it was
+    resumed), and the time from the first run's start to the last one's end (which includes any pause
+    between launches)."""
     s = (runs["end_time"] - runs["start_time"]).dt.total_seconds()
     rows = [{"controller": c, "runs": len(d), "minutes": d.sum(min_count=1) / 60, "mean_run_s": d.mean(),
              "longest_run_s": d.max()} for c, d in s.groupby(runs["controller"], sort=False)]
     rows.append({"controller": "all", "runs": len(s), "minutes": s.sum(min_count=1) / 60, "mean_run_s": s.mean(),
                  "longest_run_s": s.max()})
+    busy, reach = 0.0, None
+    ended = runs.dropna(subset=["start_time", "end_time"])
+    for start, end in sorted(zip(ended["start_time"], ended["end_time"], strict=True)):
+        if reach is None or start > reach:
+            busy, reach = busy + (end - start).total_seconds(), end
+        elif end > reach:
+            busy, reach = busy + (end - reach).total_seconds(), end
+    rows.append({"controller": "with a run going", "runs": len(s), "minutes": busy / 60})
     span = (runs["end_time"].max() - runs["start_time"].min()).total_seconds()
     rows.append({"controller": "first start to last end", "runs": len(s), "minutes": span / 60})
     return pd.DataFrame(rows)
