@@ -254,6 +254,32 @@ def test_fig7_shows_and_names_every_controller(tmp_path, monkeypatch):
     assert _legends_clear_of_data(fig) == []
 
 
+def test_learning_curves_colour_each_learner_alike_in_every_panel(tmp_path, monkeypatch):
+    """TOU has RLC, MPC-CL and DPC, PC only MPC-CL and DPC: each learner keeps one colour across the panels
+    (seaborn alone colours by order of appearance: each panel's first learner would take the same colour)."""
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    for prog, learners in (("tou", ("rlc", "mpccl", "dpc")), ("pc", ("dpc", "mpccl"))):
+        _fake_run(prog, "opt", 3, "s", 800.0)
+        for c in learners:
+            rid = _fake_run(prog, c, 3, "s", 900.0, rel=0.1, tags={"val_days": "7"})
+            with mlflow.start_run(run_id=rid):
+                for step, (cost, wall) in enumerate(((2000.0, 1.0), (1000.0, 2.0)), start=1):
+                    mlflow.log_metrics({"val/cost_mean": cost, "train/wall_s": wall}, step=step)
+    saved = _saved_figures(monkeypatch)
+    figures(load_runs(store), tmp_path / "f")
+    fig = saved["fig5_6_learning_curves.png"]
+    colours: dict[str, set] = {}
+    for ax in fig.axes:
+        if ax.get_legend() is None:
+            continue
+        for text, handle in zip(ax.get_legend().get_texts(), ax.get_legend().legend_handles, strict=True):
+            colours.setdefault(text.get_text(), set()).add(handle.get_color())
+    assert set(colours) == {"rlc", "mpccl", "dpc"}
+    assert all(len(c) == 1 for c in colours.values()), colours
+    assert len({next(iter(c)) for c in colours.values()}) == 3
+
+
 def test_fig7_stays_readable_when_one_controller_is_far_off(tmp_path, monkeypatch):
     """Two RLC seeds at +200% and +230% beside DPC's +2% and +3%: each seed a dot beside its cell's mean, no
     t band (over two seeds it spans the figure), and a symmetric log axis so DPC is not flattened onto 0."""

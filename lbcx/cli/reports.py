@@ -52,7 +52,7 @@ from lbcx.cli import robustness
 from lbcx.cli.compare import daily_costs, find_cell, paper_claims, table_comparisons, table_wins
 from lbcx.cli.paper import TEST_S, TRAIN_S
 from lbcx.cli.runs import artifact, check_store, load_condition_runs, load_runs, markdown, metric, table_rel_error
-from lbcx.tracking.plots import K_FREE, PROGRAMS, fig_hottest_day, fig_rel_error, headless, save
+from lbcx.tracking.plots import K_FREE, PROGRAMS, fig_hottest_day, fig_rel_error, headless, palette, save
 
 log = logging.getLogger(__name__)
 
@@ -188,6 +188,7 @@ def _fig_best(best: pd.DataFrame, runs: pd.DataFrame):
     seeds = runs[runs["run_id"].isin(ids)].assign(rel=metric(runs, "test/rel_error_vs_opt"))
     fig, ax = plt.subplots(figsize=(9, 4))
     sns.barplot(data=seeds, x="program", y="rel", hue="controller", errorbar=("ci", 95), seed=0, ax=ax,
+                palette=palette(seeds["controller"].unique()),
                 order=[p for p in PROGRAMS if p in set(seeds["program"])])
     ax.set(ylabel="relative error vs OPT (best lookahead)")
     return fig
@@ -202,7 +203,8 @@ def _fig_cost_vs_time(rel: pd.DataFrame):
     if not len(tou):
         return None
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    sns.scatterplot(data=tou, x="time_per_day_s", y="cost_mean", hue="controller", style="controller", s=70, ax=ax)
+    sns.scatterplot(data=tou, x="time_per_day_s", y="cost_mean", hue="controller", style="controller", s=70, ax=ax,
+                    palette=palette(tou["controller"].unique()))
     ax.set(xscale="log", xlabel="online time per day (s)", ylabel="mean daily cost", title="TOU")
     return fig
 
@@ -224,6 +226,7 @@ def _fig_learning_curves(runs: pd.DataFrame):
     if not curves:
         return None
     c = pd.DataFrame(curves)
+    colors = palette(c["controller"].unique())
     fig, axes = plt.subplots(2, len(PROGRAMS), figsize=(14, 7))
     for j, prog in enumerate(PROGRAMS):
         d = c[c["program"] == prog]
@@ -231,7 +234,7 @@ def _fig_learning_curves(runs: pd.DataFrame):
             ax = axes[i, j]
             if len(d):
                 sns.lineplot(data=d, x=x, y="cost", hue="controller", units="run", estimator=None, sort=False,
-                             marker=".", linewidth=1, ax=ax)
+                             marker=".", linewidth=1, ax=ax, palette=colors)
                 ax.set(xscale="log", yscale="log")
             ax.set(title=f"{prog.upper()}: validation cost vs {x}", xlabel=x, ylabel="mean daily cost, validation days")
     return fig

@@ -44,6 +44,14 @@ LINESTYLES = ("-", "--", "-.", ":", (0, (5, 1)), (0, (3, 1, 1, 1, 1, 1)))
 LEVELS = (":", "--", "-.", (0, (1, 3)))
 
 
+def palette(names) -> dict[str, str]:
+    """Each controller's colour, the same in every figure and panel: its place in ``ORDER``, and names
+    outside it after those, in sorted order (matplotlib's ten colours, so a second name outside
+    ``ORDER`` shares OPT's)."""
+    others = sorted(set(names) - set(ORDER))
+    return {c: f"C{(ORDER.index(c) if c in ORDER else len(ORDER) + others.index(c)) % 10}" for c in names}
+
+
 def legend_below(ax, handles: list | None = None, labels: list[str] | None = None, ncol: int = 4) -> None:
     """The axes' legend under its x label, so that it covers no data."""
     if handles is None:
@@ -76,8 +84,9 @@ def fig_rel_error(rel: pd.DataFrame):
         d = rel[rel["program"] == prog].dropna(subset=["rel_error_vs_opt"])
         names = sorted(d["controller"].unique(), key=lambda c: (ORDER.index(c) if c in ORDER else len(ORDER), c))
         n_free = n_k = 0
+        colors = palette(names)
         for c in names:
-            color = f"C{(ORDER.index(c) if c in ORDER else len(ORDER) + names.index(c)) % 10}"
+            color = colors[c]
             rows = d[d["controller"] == c]
             if c in K_FREE:
                 ax.axhline(float(rows["rel_error_vs_opt"].iloc[0]), color=color, ls=LEVELS[n_free % len(LEVELS)],
