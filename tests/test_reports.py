@@ -254,6 +254,21 @@ def test_fig7_shows_and_names_every_controller(tmp_path, monkeypatch):
     assert _legends_clear_of_data(fig) == []
 
 
+def test_fig8_stays_readable_when_rbc_is_far_off_on_pc(tmp_path, monkeypatch):
+    """RBC at +800% on PC beside DPC's +2%: Figure 8's bars on a symmetric log axis, each bar its cell's value."""
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    _fake_run("pc", "opt", 3, "s", 100.0)
+    _fake_run("pc", "rbc", 3, "s", 900.0, rel=8.0)
+    _fake_run("pc", "dpc", 3, "s", 102.0, rel=0.02, tags={"val_days": "7"})
+    saved = _saved_figures(monkeypatch)
+    figures(load_runs(store), tmp_path / "f")
+    ax = saved["fig8_best_of_kind.png"].axes[0]
+    assert ax.get_yscale() == "symlog"
+    assert sorted(p.get_height() for p in ax.patches if p.get_height() == p.get_height() and p.get_height() > 0) \
+        == pytest.approx([0.02, 8.0])
+
+
 def test_learning_curves_colour_each_learner_alike_in_every_panel(tmp_path, monkeypatch):
     """TOU has RLC, MPC-CL and DPC, PC only MPC-CL and DPC: each learner keeps one colour across the panels
     (seaborn alone colours by order of appearance: each panel's first learner would take the same colour)."""

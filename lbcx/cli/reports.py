@@ -52,7 +52,16 @@ from lbcx.cli import robustness
 from lbcx.cli.compare import daily_costs, find_cell, paper_claims, table_comparisons, table_wins
 from lbcx.cli.paper import TEST_S, TRAIN_S
 from lbcx.cli.runs import artifact, check_store, load_condition_runs, load_runs, markdown, metric, table_rel_error
-from lbcx.tracking.plots import K_FREE, PROGRAMS, fig_hottest_day, fig_rel_error, headless, palette, save
+from lbcx.tracking.plots import (
+    K_FREE,
+    PROGRAMS,
+    fig_hottest_day,
+    fig_rel_error,
+    headless,
+    palette,
+    readable_scale,
+    save,
+)
 
 log = logging.getLogger(__name__)
 
@@ -178,7 +187,8 @@ def figures(runs: pd.DataFrame, out: Path) -> list[str]:
 
 
 def _fig_best(best: pd.DataFrame, runs: pd.DataFrame):
-    """Figure 8: best of each kind, a bar per controller with seaborn's 95% interval over its seeds."""
+    """Figure 8: best of each kind, a bar per controller with seaborn's 95% interval over its seeds, on
+    Figure 7's readable scale (RBC on PC, +800%, would flatten the others)."""
     import matplotlib.pyplot as plt
     import seaborn as sns
 
@@ -190,6 +200,7 @@ def _fig_best(best: pd.DataFrame, runs: pd.DataFrame):
     sns.barplot(data=seeds, x="program", y="rel", hue="controller", errorbar=("ci", 95), seed=0, ax=ax,
                 palette=palette(seeds["controller"].unique()),
                 order=[p for p in PROGRAMS if p in set(seeds["program"])])
+    readable_scale(ax, seeds["rel"].dropna().tolist())
     ax.set(ylabel="relative error vs OPT (best lookahead)")
     return fig
 

@@ -60,7 +60,7 @@ def legend_below(ax, handles: list | None = None, labels: list[str] | None = Non
         ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=ncol, frameon=False)
 
 
-#: Figure 7's axis turns symmetric-log where an error reaches beyond this, linear within SYMLOG_LINEAR.
+#: Figures 7 and 8 turn their axis symmetric-log where an error reaches beyond this, linear within SYMLOG_LINEAR.
 SYMLOG_BEYOND = 0.5
 SYMLOG_LINEAR = 0.05
 
@@ -68,6 +68,13 @@ SYMLOG_LINEAR = 0.05
 def seed_values(joined: object) -> list[float]:
     """The seeds' errors of a ``rel_by_seed`` cell ("0.021,0.034"; empty or NaN: none)."""
     return [float(v) for v in str(joined).split(",") if v.strip() not in ("", "nan")] if joined == joined else []
+
+
+def readable_scale(ax, errors) -> None:
+    """A symmetric log y axis (linear within ``SYMLOG_LINEAR`` of zero) where a relative error reaches beyond
+    ``SYMLOG_BEYOND``, so that one controller far off leaves the others readable; else linear."""
+    if len(errors) and max(abs(v) for v in errors) > SYMLOG_BEYOND:
+        ax.set_yscale("symlog", linthresh=SYMLOG_LINEAR)
 
 
 def fig_rel_error(rel: pd.DataFrame):
@@ -103,9 +110,7 @@ def fig_rel_error(rel: pd.DataFrame):
                     if len(ys) > 1:
                         ax.scatter([k] * len(ys), ys, s=9, color=color, alpha=0.6, lw=0, zorder=3)
                 n_k += 1
-        values = [*d["rel_error_vs_opt"], *(v for x in d.get("rel_by_seed", ()) for v in seed_values(x))]
-        if values and max(abs(v) for v in values) > SYMLOG_BEYOND:
-            ax.set_yscale("symlog", linthresh=SYMLOG_LINEAR)
+        readable_scale(ax, [*d["rel_error_vs_opt"], *(v for x in d.get("rel_by_seed", ()) for v in seed_values(x))])
         ks = sorted(int(k) for k in d["lookahead"].dropna().unique())
         ax.set_xticks(ks)  # the lookaheads run (none: only K-free levels, whose x means nothing)
         if not names:
