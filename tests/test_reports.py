@@ -269,6 +269,34 @@ def test_fig8_stays_readable_when_rbc_is_far_off_on_pc(tmp_path, monkeypatch):
         == pytest.approx([0.02, 8.0])
 
 
+def test_fig12_draws_opt_rbc_and_each_kinds_best_lookahead_per_test_day(tmp_path, monkeypatch):
+    """MPC at K=3 and K=6 (the better): Figure 12 draws OPT, RBC, MPC-6 and DPC-3, one line each over the test
+    days, on a log axis, and the days' outdoor temperature below."""
+    monkeypatch.chdir(tmp_path)  # the fake runs' artifacts (mlruns/) land here
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    dates, temps = ["2017-08-01", "2017-08-02", "2017-08-03"], [24.0, 29.0, 23.0]
+    for c, k, costs, tags in (("opt", 3, [100, 300, 90], {}), ("rbc", 3, [400, 9000, 300], {}),
+                              ("mpc", 3, [200, 900, 150], {}), ("mpc", 6, [150, 600, 120], {}),
+                              ("dpc", 3, [110, 2000, 95], {"val_days": "7"})):
+        folder = tmp_path / f"{c}{k}"
+        folder.mkdir()
+        pd.DataFrame({"date": dates, "cost": costs, "mean_T_oa": temps}).to_csv(folder / "daily.csv", index=False)
+        _fake_run("pc", c, k, "s", sum(costs) / 3, rel=sum(costs) / 490 - 1,
+                  artifacts=folder, tags=tags)
+    saved = _saved_figures(monkeypatch)
+    figures(load_runs(store), tmp_path / "f")
+    top, bottom = saved["fig12_pc_daily_cost.png"].axes
+    assert top.get_yscale() == "log"
+    by_colour = {ln.get_color(): list(ln.get_ydata()) for ln in top.get_lines() if len(ln.get_ydata())}
+    leg = bottom.get_legend()
+    lines = {t.get_text(): by_colour[h.get_color()] for t, h in zip(leg.get_texts(), leg.legend_handles, strict=True)}
+    assert lines == {"opt": [100, 300, 90], "rbc": [400, 9000, 300], "mpc-6": [150, 600, 120],
+                     "dpc-3": [110, 2000, 95]}
+    assert list(bottom.get_lines()[0].get_ydata()) == temps
+    assert _legends_clear_of_data(saved["fig12_pc_daily_cost.png"]) == []
+
+
 def test_learning_curves_colour_each_learner_alike_in_every_panel(tmp_path, monkeypatch):
     """TOU has RLC, MPC-CL and DPC, PC only MPC-CL and DPC: each learner keeps one colour across the panels
     (seaborn alone colours by order of appearance: each panel's first learner would take the same colour)."""

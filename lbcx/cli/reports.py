@@ -27,8 +27,8 @@ tables show none), and writes to ``--out``:
   training days seen and against wall time, log axes, one line per run;
 * ``fig9_11_hottest_<program>_<controller>.png``: the hottest test day, OPT beside
   the best controller (Figures 9-11);
-* ``fig12_pc_daily_cost.png``: PC daily cost of each controller with the daily
-  mean outdoor temperature (Figure 12);
+* ``fig12_pc_daily_cost.png``: PC daily cost of OPT, RBC and each kind's best lookahead per
+  test day, with the day's mean outdoor temperature in a panel below (Figure 12);
 * the robustness section (:mod:`lbcx.cli.robustness`), from the runs under a condition other than
   perfect information;
 * ``index.md``: every table and figure with a line of context, the list of
@@ -49,7 +49,7 @@ import numpy as np
 import pandas as pd
 
 from lbcx.cli import robustness
-from lbcx.cli.compare import daily_costs, find_cell, paper_claims, table_comparisons, table_wins
+from lbcx.cli.compare import cell_label, daily_costs, find_cell, paper_claims, table_comparisons, table_wins
 from lbcx.cli.paper import TEST_S, TRAIN_S
 from lbcx.cli.runs import artifact, check_store, load_condition_runs, load_runs, markdown, metric, table_rel_error
 from lbcx.tracking.plots import (
@@ -177,7 +177,7 @@ def figures(runs: pd.DataFrame, out: Path) -> list[str]:
     drawn = {"fig7_rel_error_vs_lookahead.png": fig_rel_error(rel), "fig8_best_of_kind.png": _fig_best(best, runs),
              "fig13_cost_vs_online_time.png": _fig_cost_vs_time(rel),
              "fig5_6_learning_curves.png": _fig_learning_curves(runs), **_figs_hottest(rel, best),
-             "fig12_pc_daily_cost.png": _fig_pc_daily(rel)}
+             "fig12_pc_daily_cost.png": _fig_pc_daily(rel, best)}
     written = []
     for name, fig in drawn.items():
         if fig is not None:
@@ -276,25 +276,30 @@ def _figs_hottest(rel: pd.DataFrame, best: pd.DataFrame) -> dict[str, Any]:
     return out
 
 
-def _fig_pc_daily(rel: pd.DataFrame):
-    """Figure 12: PC daily cost per controller with the daily mean outdoor temperature."""
+def _fig_pc_daily(rel: pd.DataFrame, best: pd.DataFrame):
+    """Figure 12: on each PC test day, the cost of the controllers without a lookahead (OPT, RBC, ...)
+    and of each other kind at its best lookahead (its seeds' mean), log axis (a hot day can cost a
+    controller tens of times OPT's), over the day's mean outdoor temperature."""
     import matplotlib.pyplot as plt
     import seaborn as sns
 
-    days = []
-    for _, r in rel[rel["program"] == "pc"].iterrows():
-        try:
-            daily = pd.read_csv(artifact(r["run_id"], r["store"], "daily.csv"))
-        except Exception:
-            continue
-        k_free = r["controller"] in K_FREE
-        daily["controller"] = r["controller"] if k_free else f"{r['controller']}-{r['lookahead']}"
-        days.append(daily)
-    if not days:
+    cells = pd.concat([rel[(rel["program"] == "pc") & rel["controller"].isin(K_FREE)], best[best["program"] == "pc"]])
+    daily = daily_costs(cells.drop_duplicates(["controller", "lookahead"]))
+    if not daily:
         return None
-    fig, ax = plt.subplots(figsize=(9, 4.5))
-    sns.scatterplot(data=pd.concat(days), x="mean_T_oa", y="cost", hue="controller", ax=ax)
-    ax.set(xlabel="daily mean outdoor temperature (C)", ylabel="daily cost", title="PC, test days")
+    days = pd.concat([d.reset_index().assign(cell=cell_label(c, k), controller=c) for (_, c, k), d in daily.items()])
+    days["test day"] = days["date"].rank(method="dense").astype(int)  # over every line's dates: a day is one x
+    colours = palette(days["controller"].unique())
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 6), sharex=True, height_ratios=(2, 1))
+    sns.lineplot(data=days, x="test day", y="cost", hue="cell", marker="o", ax=top,
+                 palette={cell: colours[c] for cell, c in zip(days["cell"], days["controller"], strict=True)})
+    top.set(yscale="log", ylabel="daily cost", title="PC, test days: each kind at its best lookahead")
+    bottom.legend(*top.get_legend_handles_labels(), loc="upper center", bbox_to_anchor=(0.5, -0.45), ncol=7,
+                  frameon=False)  # under the shared x label: the short bottom axes need more room than legend_below's
+    top.get_legend().remove()
+    temps = days.groupby("test day")["mean_T_oa"].first()
+    bottom.plot(temps.index, temps.to_numpy(), color="black", marker=".")
+    bottom.set(xlabel="test day", ylabel="mean outdoor temperature (C)")
     return fig
 
 
@@ -314,8 +319,8 @@ CONTEXT = {
     "fig13_cost_vs_online_time.png": "Figure 13: mean daily cost against online time per day, TOU.",
     "fig5_6_learning_curves.png": "Figures 5-6: each learner run's validation cost vs training days seen (top) and "
                                   "wall time (bottom).",
-    "fig12_pc_daily_cost.png": "Figure 12: PC daily cost of each controller against the day's mean outdoor "
-                               "temperature.",
+    "fig12_pc_daily_cost.png": "Figure 12: PC cost of OPT, RBC and each kind at its best lookahead on each test "
+                               "day (top, log axis), and the day's mean outdoor temperature (bottom).",
 }
 
 
