@@ -451,19 +451,25 @@ def run_name(cfg: DictConfig, controller_cfg: DictConfig) -> str:
 def decide(exp: Experiment, controller_cfg: DictConfig, key: str,
            keyed: tuple[dict[str, Any], dict[str, str], str]) -> Job:
     """From the run's :func:`resolved` config, input digests and key, find a FINISHED run to skip for, or
-    an interrupted learner to resume (a killed one, left RUNNING, is marked KILLED)."""
+    an interrupted learner to resume.  Called under the key's run lock (:func:`tracking.store_lock`: the
+    processes beside an embedded store, or of this machine), so none of them is making this run: one left
+    RUNNING was killed, and is marked KILLED (whether or not it is resumed).  A job of the same config on
+    another machine of a tracking server's cluster is outside that lock: its live run would read KILLED
+    until it ends (MLflow then sets FINISHED)."""
     cfg = exp.cfg
     full, inputs, h = keyed
     job = Job(controller_cfg.name, run_name(cfg, controller_cfg), controller_cfg, full, inputs, h)
     prev = tracking.previous_runs(h)
+    if len(prev):
+        for run_id in prev.loc[prev["status"] == "RUNNING", "run_id"]:
+            tracking.mark_killed(run_id)
+        prev["status"] = prev["status"].replace("RUNNING", "KILLED")
     done = prev[prev["status"] == "FINISHED"] if len(prev) else prev
     if len(done) and not cfg.force:
         job.done = done.iloc[0]
         return job
     job.resume = tracking.interrupted_with_checkpoint(prev, controller_cfg)
     if job.resume is not None:
-        if prev.set_index("run_id").loc[job.resume, "status"] == "RUNNING":  # killed: it never ended itself
-            tracking.mark_killed(job.resume)
         job.controller_cfg = OmegaConf.merge(controller_cfg, {"trainer": {"resume_from": job.resume}})
         full["controller"]["trainer"]["resume_from"] = job.resume
     job.tags = {"controller": job.name, "program": cfg.program.name, "lookahead": cfg.lookahead,

@@ -207,6 +207,21 @@ def test_failed_config_is_run_again(store):
     assert again["cost_mean"] == pytest.approx(first["cost_mean"], rel=1e-12)
 
 
+def test_runs_left_running_by_a_killed_process_are_marked_killed(store):
+    """A process killed outright (a session's end) leaves its run RUNNING; the next launch of the same config,
+    holding its key's lock, marks it KILLED, also when a FINISHED run is skipped for and nothing resumes."""
+    cfg = [*SHORT, f"mlflow.tracking_uri={store}", "controller=constant", "baseline=false"]
+    first = run(cfg_of(*cfg)).iloc[0]
+    client = mlflow.MlflowClient(store)
+    done = client.get_run(first["run_id"])
+    zombie = client.create_run(done.info.experiment_id, tags={"config_hash": done.data.tags["config_hash"]})
+    other = client.create_run(done.info.experiment_id, tags={"config_hash": "another config"})
+    again = run(cfg_of(*cfg)).iloc[0]
+    assert again["skipped"] and again["run_id"] == first["run_id"]
+    assert client.get_run(zombie.info.run_id).info.status == "KILLED"
+    assert client.get_run(other.info.run_id).info.status == "RUNNING"  # not this config's: left alone
+
+
 def _site_csv(inputs, folder: Path, warmer: float) -> Path:
     """31 July (a train day) and 1 August (a test day) of the generated inputs as a user CSV, ``warmer`` C hotter."""
     df = inputs.exogenous.loc["2020-07-30":"2020-08-01"].copy()

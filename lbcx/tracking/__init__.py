@@ -271,7 +271,7 @@ def interrupted_with_checkpoint(prev: pd.DataFrame, controller_cfg: DictConfig) 
     if not len(prev) or not isinstance(trainer, DictConfig) or "resume_from" not in trainer or trainer.resume_from:
         return None
     for _, r in prev.iterrows():
-        if r["status"] in ("FAILED", "KILLED", "RUNNING") and has_checkpoint(r["run_id"], "checkpoints/last"):
+        if r["status"] in ("FAILED", "KILLED") and has_checkpoint(r["run_id"], "checkpoints/last"):
             return str(r["run_id"])
     return None
 
