@@ -267,6 +267,7 @@ def test_fig8_stays_readable_when_rbc_is_far_off_on_pc(tmp_path, monkeypatch):
     assert ax.get_yscale() == "symlog"
     assert sorted(p.get_height() for p in ax.patches if p.get_height() == p.get_height() and p.get_height() > 0) \
         == pytest.approx([0.02, 8.0])
+    assert {t.get_text() for t in ax.texts} >= {"+2.0%", "+800.0%"}  # each bar's value written on it
 
 
 def test_fig12_draws_opt_rbc_and_each_kinds_best_lookahead_per_test_day(tmp_path, monkeypatch):

@@ -58,6 +58,7 @@ from lbcx.tracking.plots import (
     fig_hottest_day,
     fig_rel_error,
     headless,
+    legend_below,
     palette,
     readable_scale,
     save,
@@ -201,6 +202,11 @@ def _fig_best(best: pd.DataFrame, runs: pd.DataFrame):
                 palette=palette(seeds["controller"].unique()),
                 order=[p for p in PROGRAMS if p in set(seeds["program"])])
     readable_scale(ax, seeds["rel"].dropna().tolist())
+    for bars in ax.containers:  # each bar's value, which a log axis makes hard to read off
+        ax.bar_label(bars, labels=[f"{b.get_height():+.1%}" if b.get_height() == b.get_height() else "" for b in bars],
+                     fontsize=7, padding=2)
+    ax.margins(y=0.12)  # room for the tallest bar's value
+    legend_below(ax, ncol=6)
     ax.set(ylabel="relative error vs OPT (best lookahead)")
     return fig
 
