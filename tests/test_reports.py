@@ -416,6 +416,12 @@ def test_tables_carry_intervals_over_seeds_and_paired_days(tmp_path, monkeypatch
     assert dpc["seeds"] == 3 and dpc["rel_error_vs_opt"] == pytest.approx(0.02)
     assert (dpc["rel_low"], dpc["rel_high"]) == pytest.approx((0.02 - 0.0248414, 0.02 + 0.0248414), abs=1e-6)
     assert dpc["rel_error (95% CI over seeds)"] == "0.0200 [-0.0048, 0.0448]"
+    assert dpc["rel_by_seed"] == "0.01,0.02,0.03"  # in seed order, though the newest run (seed 2) comes first
+    client = mlflow.MlflowClient(store)
+    tou = client.get_experiment_by_name("lbcx-tou").experiment_id
+    seeds = {r.info.run_id: r.data.tags["seed"] for r in client.search_runs([tou])}
+    assert [seeds[i] for i in dpc["run_ids"].split(",")] == ["0", "1", "2"]  # the same order
+    assert seeds[dpc["run_id"]] == "2"  # the newest seed's run
     cmp = made["comparisons"].set_index(["controller", "against"])
     # The same ratio on every day: the paired interval has no width.
     assert tuple(cmp.loc[("dpc", "opt"), ["rel_diff", "low", "high"]]) == pytest.approx((0.02, 0.02, 0.02))

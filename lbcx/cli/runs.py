@@ -217,20 +217,22 @@ def metric(runs: pd.DataFrame, name: str) -> pd.Series:
 def table_rel_error(runs: pd.DataFrame) -> pd.DataFrame:
     """Relative error vs OPT per program, controller and lookahead (Figure 7's numbers): the mean over
     the cell's seeds, its 95% interval (``rel_low``, ``rel_high``; none for one seed), ``seeds`` and each
-    seed's error (``rel_by_seed``, comma-separated);
-    ``run_id`` is the newest seed's run, ``run_ids`` all of them, ``store`` the store they are in."""
-    per_run = runs[["program", "controller", "lookahead", "run_id", "store"]].assign(
+    seed's error (``rel_by_seed``, comma-separated in the order of the seeds, ``nan`` for a run without one);
+    ``run_id`` is the newest seed's run, ``run_ids`` all of them in the same order, ``store`` the store
+    they are in."""
+    per_run = runs[["program", "controller", "lookahead", "seed", "run_id", "store"]].assign(
         rel=metric(runs, "test/rel_error_vs_opt").to_numpy(), cost=metric(runs, "test/cost_mean").to_numpy(),
         tpd=metric(runs, "test/time_per_day_s").to_numpy())
     rows = []
     for (prog, ctrl, k), g in per_run.groupby(["program", "controller", "lookahead"], dropna=False, sort=True):
         mean, low, high, n = seed_interval(g["rel"])
+        by_seed = g.sort_values("seed", kind="stable")  # g itself is newest first
         rows.append({"program": prog, "controller": ctrl, "lookahead": k, "rel_error_vs_opt": mean,
                      "rel_low": low, "rel_high": high, "seeds": n,
-                     "rel_by_seed": ",".join(f"{v:.6g}" for v in g["rel"].dropna()),
+                     "rel_by_seed": ",".join(f"{v:.6g}" for v in by_seed["rel"]),
                      "rel_error (95% CI over seeds)": fmt(mean, low, high, 4), "cost_mean": g["cost"].mean(),
                      "time_per_day_s": g["tpd"].mean(), "run_id": g["run_id"].iloc[0],
-                     "run_ids": ",".join(g["run_id"]), "store": g["store"].iloc[0]})
+                     "run_ids": ",".join(by_seed["run_id"]), "store": g["store"].iloc[0]})
     out = pd.DataFrame(rows, columns=["program", "controller", "lookahead", "rel_error_vs_opt", "rel_low", "rel_high",
                                       "seeds", "rel_by_seed", "rel_error (95% CI over seeds)", "cost_mean",
                                       "time_per_day_s", "run_id", "run_ids", "store"])
