@@ -300,8 +300,7 @@ def _fig_pc_daily(rel: pd.DataFrame, best: pd.DataFrame):
     sns.lineplot(data=days, x="test day", y="cost", hue="cell", marker="o", ax=top,
                  palette={cell: colours[c] for cell, c in zip(days["cell"], days["controller"], strict=True)})
     top.set(yscale="log", ylabel="daily cost", title="PC, test days: each kind at its best lookahead")
-    bottom.legend(*top.get_legend_handles_labels(), loc="upper center", bbox_to_anchor=(0.5, -0.45), ncol=7,
-                  frameon=False)  # under the shared x label: the short bottom axes need more room than legend_below's
+    legend_below(bottom, *top.get_legend_handles_labels(), ncol=7, below=0.45)  # the short bottom axes
     top.get_legend().remove()
     temps = days.groupby("test day")["mean_T_oa"].first()
     bottom.plot(temps.index, temps.to_numpy(), color="black", marker=".")

@@ -52,12 +52,14 @@ def palette(names) -> dict[str, str]:
     return {c: f"C{(ORDER.index(c) if c in ORDER else len(ORDER) + others.index(c)) % 10}" for c in names}
 
 
-def legend_below(ax, handles: list | None = None, labels: list[str] | None = None, ncol: int = 4) -> None:
-    """The axes' legend under its x label, so that it covers no data."""
+def legend_below(ax, handles: list | None = None, labels: list[str] | None = None, ncol: int = 4,
+                 below: float = 0.2) -> None:
+    """The axes' legend under its x label, so that it covers no data: its top ``below`` axes heights
+    under the axes (short axes need a larger fraction to clear their label)."""
     if handles is None:
         handles, labels = ax.get_legend_handles_labels()
     if handles:
-        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=ncol, frameon=False)
+        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -below), ncol=ncol, frameon=False)
 
 
 #: Figures 7 and 8 turn their axis symmetric-log where an error reaches beyond this, linear within SYMLOG_LINEAR.
