@@ -536,6 +536,23 @@ def test_robustness_section_regret_ranking_and_findings(tmp_path, monkeypatch):
     assert "# Robustness" in text and "![fig_robust_forecast.png]" in text and "![fig_robust_plant.png]" in text
 
 
+def test_report_of_a_store_of_robustness_runs_alone_misses_no_paper_grid(tmp_path, monkeypatch):
+    """A store with runs under a plant-mismatch condition only (as a commissioning grid writes): the report
+    says its runs are robustness runs, lists no paper grid as missing, and scores the condition."""
+    monkeypatch.chdir(tmp_path)
+    store = f"sqlite:///{tmp_path}/mlflow.db"
+    mlflow.set_tracking_uri(store)
+    opt = [800.0, 900.0, 1000.0, 1100.0, 1200.0]
+    params = {"plant.name": "perturbed", "plant.dynamics": "0.05", "plant.seed": "0"}
+    _condition_run(tmp_path, "mismatch_mid", "opt", 12, "m0", opt, opt, params)
+    _condition_run(tmp_path, "mismatch_mid", "mpc", 48, "m0", [c * 1.3 for c in opt], opt, params)
+    text = report(store, tmp_path / "out").read_text()
+    assert "No runs of the paper grid: this store's runs are under robustness conditions" in text
+    assert "No finished runs" not in text and "Missing runs of the paper grid" not in text
+    regret = pd.read_csv(tmp_path / "out" / "robustness_regret.csv").set_index(["condition", "cell"])["regret"]
+    assert regret[("mismatch_mid", "mpc-48")] == pytest.approx(0.3)
+
+
 def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_path, monkeypatch):
     """mismatch_mid on two buildings (plant seeds 0 and 1, each with its own OPT): MPC-48's regret is 2%
     on one and 6% on the other, so 4% pooled over the building-days, with the t interval over the two

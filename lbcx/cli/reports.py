@@ -338,7 +338,12 @@ def report(store: str, out: Path, robust_store: str | None = None, preamble: tup
     out.mkdir(parents=True, exist_ok=True)
     lines = ["# lbcx report", "", *preamble, f"Store: `{store}`; {len(runs)} finished runs (newest per program, "
              "controller, seed and, for the controllers that use one, lookahead).", ""]
-    if runs.empty:
+    if condition_runs is None:
+        condition_runs = load_condition_runs(robust_store or store)
+    if runs.empty and not condition_runs.empty:  # a store of robustness runs alone: no paper grid to miss
+        lines += ["No runs of the paper grid: this store's runs are under robustness conditions (the "
+                  "robustness section below)."]
+    elif runs.empty:
         lines += ["No finished runs: run `python run.py -m +experiment=paper` (or `smoke`) first."]
     else:
         made = tables(runs, out)
@@ -349,12 +354,11 @@ def report(store: str, out: Path, robust_store: str | None = None, preamble: tup
             "lookahead)." if "wins_" in name else "") for name in names})
     if runs.attrs.get("left_out"):
         lines += ["## Runs left out", ""] + [f"- {m}" for m in runs.attrs["left_out"]] + [""]
-    missing = missing_runs(runs) if not runs.empty else []
-    lines += ["## Missing runs of the paper grid", ""]
-    lines += [f"- {m}" for m in missing] or ["None."]
-    if condition_runs is None:
-        condition_runs = load_condition_runs(robust_store or store)
-    lines += ["", *_robustness(condition_runs, out)]
+    if not runs.empty:
+        lines += ["## Missing runs of the paper grid", ""]
+        lines += [f"- {m}" for m in missing_runs(runs)] or ["None."]
+        lines += [""]
+    lines += _robustness(condition_runs, out)
     path = out / "index.md"
     path.write_text("\n".join(lines) + "\n")
     return path
