@@ -547,7 +547,7 @@ def test_report_of_a_store_of_robustness_runs_alone_misses_no_paper_grid(tmp_pat
     _condition_run(tmp_path, "mismatch_mid", "opt", 12, "m0", opt, opt, params)
     _condition_run(tmp_path, "mismatch_mid", "mpc", 48, "m0", [c * 1.3 for c in opt], opt, params)
     text = report(store, tmp_path / "out").read_text()
-    assert "No runs of the paper grid: this store's runs are under robustness conditions" in text
+    assert "No runs of the paper grid here: only runs under robustness conditions" in text
     assert "No finished runs" not in text and "Missing runs of the paper grid" not in text
     regret = pd.read_csv(tmp_path / "out" / "robustness_regret.csv").set_index(["condition", "cell"])["regret"]
     assert regret[("mismatch_mid", "mpc-48")] == pytest.approx(0.3)

@@ -341,8 +341,8 @@ def report(store: str, out: Path, robust_store: str | None = None, preamble: tup
     if condition_runs is None:
         condition_runs = load_condition_runs(robust_store or store)
     if runs.empty and not condition_runs.empty:  # a store of robustness runs alone: no paper grid to miss
-        lines += ["No runs of the paper grid: this store's runs are under robustness conditions (the "
-                  "robustness section below)."]
+        lines += ["No runs of the paper grid here: only runs under robustness conditions (the robustness "
+                  "section below).", ""]
     elif runs.empty:
         lines += ["No finished runs: run `python run.py -m +experiment=paper` (or `smoke`) first."]
     else:
