@@ -277,10 +277,10 @@ def fig_regret(regret: pd.DataFrame, family: str):
             err = np.abs(np.vstack([r["regret"] - r["low"], r["high"] - r["regret"]]).astype(float))
             ax.errorbar(x, r["regret"].to_numpy(float), yerr=err, marker="o", ms=5, capsize=3, lw=1.3,
                         color=f"C{i % 10}", label=cell)
-        ax.set_xticks(np.arange(len(conds)), conds, rotation=20)
+        ax.set_xticks(np.arange(len(conds)), [c.replace(" + ", "\n+ ") for c in conds])  # "+ sensors" below
         ax.axhline(0.0, color="grey", lw=0.8)
         ax.set(title=f"{prog.upper()}: regret vs {AXES[family]}", ylabel="regret vs OPT of the condition")
-        legend_below(ax)
+        legend_below(ax, ncol=3, below=0.22)  # under the two-line condition names
     return fig
 
 
