@@ -45,12 +45,14 @@ figures:
 report:
 	$(BIN)/python -m lbcx.cli.reports report --store $(STORE) --out $(OUT)
 
-# The report for publishing, into docs/results/ (commit it): STORE=the paper grid's store (required),
-# ROBUST_STORE=the robustness grid's (default: STORE's own runs under a condition).
+# The report for publishing (commit it): STORE=the paper grid's store, ROBUST_STORE=the robustness grid's
+# (default: STORE's own runs under a condition), one of them required; OUT_RESULTS=docs/results.
+OUT_RESULTS ?= docs/results
 results:
-	$(if $(filter file,$(origin STORE)),$(error make results: name the grid's store, STORE=sqlite:////path/to/store.db))
-	$(BIN)/python -m lbcx.cli.reports results --store $(STORE) $(if $(ROBUST_STORE),--robust-store $(ROBUST_STORE)) \
-		--out docs/results
+	$(if $(filter file,$(origin STORE)),$(if $(ROBUST_STORE),,$(error make results: name the grid's store, \
+		STORE=sqlite:////path/to/store.db, or a robustness store alone, ROBUST_STORE=...)))
+	$(BIN)/python -m lbcx.cli.reports results $(if $(filter-out file,$(origin STORE)),--store $(STORE)) \
+		$(if $(ROBUST_STORE),--robust-store $(ROBUST_STORE)) --out $(OUT_RESULTS)
 
 # MLflow's UI on STORE; prints the address of each experiment's runs table first.  PORT=5000.
 ui:

@@ -551,6 +551,21 @@ def test_report_of_a_store_of_robustness_runs_alone_misses_no_paper_grid(tmp_pat
     assert "No finished runs" not in text and "Missing runs of the paper grid" not in text
     regret = pd.read_csv(tmp_path / "out" / "robustness_regret.csv").set_index(["condition", "cell"])["regret"]
     assert regret[("mismatch_mid", "mpc-48")] == pytest.approx(0.3)
+    # Published from that store given as --robust-store alone: no paper store is read or named, and the
+    # provenance is the robustness store's.
+    from lbcx.cli.reports import DEFAULT_STORE, main
+
+    main(["results", "--robust-store", store, "--out", str(tmp_path / "pub")])
+    text = (tmp_path / "pub" / "index.md").read_text()
+    assert f"from the robustness store `{store}` alone: 2 runs at commit `unknown` (2)" in text
+    assert "No store of the paper grid given: the robustness section alone." in text
+    assert DEFAULT_STORE not in text and "Store: `" not in text and "No finished runs" not in text
+    assert not (tmp_path / "runs").exists()  # the default store was not made
+    assert pd.read_csv(tmp_path / "pub" / "robustness_regret.csv").equals(
+        pd.read_csv(tmp_path / "out" / "robustness_regret.csv"))
+    with pytest.raises(SystemExit):
+        main(["tables", "--robust-store", store, "--out", str(tmp_path / "t")])
+    assert not (tmp_path / "t").exists()
 
 
 def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_path, monkeypatch):

@@ -3,6 +3,8 @@
     python -m lbcx.cli.reports [tables] [figures] [report] [results] [--store sqlite:///runs/mlflow.db]
                                [--robust-store STORE] [--out runs/reports]
 
+``--robust-store`` without ``--store``: the report of a robustness store alone (no paper grid).
+
 Reads only finished runs (``mlflow.search_runs`` plus their artifacts), keeps
 the newest run per (program, controller, lookahead, seed), one cell per (program,
 controller) for the controllers that do not use the lookahead (``K_FREE``: their
@@ -65,6 +67,8 @@ from lbcx.tracking.plots import (
 )
 
 log = logging.getLogger(__name__)
+#: The store the reports read by default: the one `python run.py` writes.
+DEFAULT_STORE = "sqlite:///runs/mlflow.db"
 
 LEARNERS = ("dpc", "rlc", "mpccl")
 
@@ -329,29 +333,39 @@ CONTEXT = {
 }
 
 
-def report(store: str, out: Path, robust_store: str | None = None, preamble: tuple[str, ...] = (), *,
+def _paper_runs(store: str | None) -> pd.DataFrame:
+    """The paper grid's runs of ``store`` (:func:`load_runs`); none without a store."""
+    return pd.DataFrame() if store is None else load_runs(store)
+
+
+def report(store: str | None, out: Path, robust_store: str | None = None, preamble: tuple[str, ...] = (), *,
            runs: pd.DataFrame | None = None, condition_runs: pd.DataFrame | None = None) -> Path:
     """Tables, figures and ``index.md`` (``preamble``: lines after its title); the robustness section from
-    ``robust_store`` (default: ``store``).  ``runs`` and ``condition_runs``: the stores' runs as
-    :func:`load_runs` and :func:`load_condition_runs` return them, when the caller has read them already."""
-    runs = load_runs(store) if runs is None else runs
+    ``robust_store`` (default: ``store``; ``store`` None: the robustness section alone).  ``runs`` and
+    ``condition_runs``: the stores' runs as :func:`load_runs` and :func:`load_condition_runs` return them,
+    when the caller has read them already."""
+    if store is None and robust_store is None:
+        raise ValueError("report: give a store, a robustness store or both")
+    runs = _paper_runs(store) if runs is None else runs
     out.mkdir(parents=True, exist_ok=True)
-    lines = ["# lbcx report", "", *preamble, f"Store: `{store}`; {len(runs)} finished runs (newest per program, "
-             "controller, seed and, for the controllers that use one, lookahead).", ""]
+    lines = ["# lbcx report", "", *preamble]
+    lines += [f"Store: `{store}`; {len(runs)} finished runs (newest per program, controller, seed and, for the "
+              "controllers that use one, lookahead).", ""] if store else [
+              "No store of the paper grid given: the robustness section alone.", ""]
     if condition_runs is None:
         condition_runs = load_condition_runs(robust_store or store)
-    if runs.empty and not condition_runs.empty:  # a store of robustness runs alone: no paper grid to miss
-        lines += ["No runs of the paper grid here: only runs under robustness conditions (the robustness "
-                  "section below).", ""]
-    elif runs.empty:
-        lines += ["No finished runs: run `python run.py -m +experiment=paper` (or `smoke`) first."]
-    else:
+    if not runs.empty:
         made = tables(runs, out)
         names = [f"{k}.md" for k in made] + figures(runs, out)
         lines += _entries(out, {name: CONTEXT.get(name) or (
             "Figures 9-11: the hottest test day." if "hottest" in name else
             "Test days on which the row's controller costs less than the column's (each at its best "
             "lookahead)." if "wins_" in name else "") for name in names})
+    elif store and not condition_runs.empty:  # a store of robustness runs alone: no paper grid to miss
+        lines += ["No runs of the paper grid here: only runs under robustness conditions (the robustness "
+                  "section below).", ""]
+    elif store:
+        lines += ["No finished runs: run `python run.py -m +experiment=paper` (or `smoke`) first."]
     if runs.attrs.get("left_out"):
         lines += ["## Runs left out", ""] + [f"- {m}" for m in runs.attrs["left_out"]] + [""]
     if not runs.empty:
@@ -364,7 +378,8 @@ def report(store: str, out: Path, robust_store: str | None = None, preamble: tup
     return path
 
 
-def results(store: str, out: Path, robust_store: str | None = None, *, runs: pd.DataFrame | None = None) -> Path:
+def results(store: str | None, out: Path, robust_store: str | None = None, *,
+            runs: pd.DataFrame | None = None) -> Path:
     """:func:`report` for publishing (``make results``, into ``docs/results/``): ``out``'s tables and figures
     are written anew (none left from an earlier report), and ``index.md`` says what made them -- the
     stores, the commits their runs ran on, the day the newest run ended, the cores of the machine that
@@ -373,11 +388,14 @@ def results(store: str, out: Path, robust_store: str | None = None, *, runs: pd.
 
     for old in [p for pattern in ("*.md", "*.csv", "*.png") for p in out.glob(pattern)]:
         old.unlink()
-    runs = load_runs(store) if runs is None else runs
+    runs = _paper_runs(store) if runs is None else runs
     condition_runs = load_condition_runs(robust_store or store)
-    lines = [f"Written by `python -m lbcx.cli.reports results` (`make results`) on a machine with {os.cpu_count()} "
-             f"cores, from the store `{store}`: {_provenance(runs)}."]
-    if robust_store:
+    made = f"Written by `python -m lbcx.cli.reports results` (`make results`) on a machine with {os.cpu_count()} cores"
+    if store is None:
+        lines = [f"{made}, from the robustness store `{robust_store}` alone: {_provenance(condition_runs)}."]
+    else:
+        lines = [f"{made}, from the store `{store}`: {_provenance(runs)}."]
+    if robust_store and store:
         lines.append(f"The robustness section from the store `{robust_store}`: "
                      f"{_provenance(condition_runs)}.")
     lines += ["Every number and figure below is the store's, written by that command.", ""]
@@ -421,26 +439,32 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("what", nargs="*", default=["report"],
                         help="tables, figures, report (default) or results (the report, saying what made it)")
-    parser.add_argument("--store", default="sqlite:///runs/mlflow.db")
+    parser.add_argument("--store", default=None,
+                        help=f"the paper grid's store (default: {DEFAULT_STORE}; none when --robust-store is "
+                             "given alone)")
     parser.add_argument("--robust-store", default=None, help="the robustness section's store (default: --store)")
     parser.add_argument("--out", default=None, help="default: runs/reports (results: docs/results)")
     args = parser.parse_args(argv)
     out = Path(args.out or ("docs/results" if "results" in args.what else "runs/reports"))
+    store = args.store or (None if args.robust_store else DEFAULT_STORE)
+    if store is None and {"tables", "figures"} & set(args.what):
+        parser.error("tables and figures are of the paper grid's runs: give --store (--robust-store alone "
+                     "makes the report's robustness section)")
     try:
-        runs = load_runs(args.store)
         if args.robust_store:
             check_store(args.robust_store, "--robust-store")
+        runs = _paper_runs(store)
     except FileNotFoundError as err:
         parser.error(str(err))
     if runs.empty and {"tables", "figures"} & set(args.what):
-        parser.error(f"--store {args.store}: no finished lbcx runs to make tables or figures of")
+        parser.error(f"--store {store}: no finished lbcx runs to make tables or figures of")
     for line in runs.attrs.get("left_out", []):
         log.warning("left out of the report: %s", line)
     if "results" in args.what:
-        print(results(args.store, out, args.robust_store, runs=runs))
+        print(results(store, out, args.robust_store, runs=runs))
         return
     if "report" in args.what:
-        print(report(args.store, out, args.robust_store, runs=runs))
+        print(report(store, out, args.robust_store, runs=runs))
         return
     if "tables" in args.what:
         tables(runs, out)
