@@ -180,8 +180,14 @@ class RLC(PolicyLearner):
         c = self.cfg
         algo = self._algo  # a second fit() continues training (up to a larger budget)
         if algo is None and c["resume_from"]:
+            # The best policy so far comes along, so the resumed run tests (and keeps as checkpoints/best)
+            # the best of the whole curve, also when nothing after the resume beats it.
+            best_algo = self._restore(c["resume_from"], "best")
+            self._best_state = best_algo.get_module().get_state()
+            best_algo.stop()
             algo = self._restore(c["resume_from"], "last")
             if tracker is not None:
+                tracker.log_artifacts(artifact_path(c["resume_from"], "best"), artifact_path="checkpoints/best")
                 for row in self.history:
                     tracker.log_metrics(_metrics(row), step=int(row["episodes"]))
         elif algo is None:
@@ -190,6 +196,7 @@ class RLC(PolicyLearner):
             if c["init_log_std"] is not None:
                 _set_initial_log_std(algo, float(c["init_log_std"]))
         self._algo = algo
+        self._module = algo.get_module()
         best, best_state = score(self.history, val is not None), self._best_state
         wall0 = time.perf_counter() - (self.history[-1]["wall_s"] if self.history else 0.0)
         # Progress in env steps towards that budget (in iterations when the budget is iterations).
