@@ -84,6 +84,37 @@ def test_vector_env_days_cost_what_the_single_env_and_the_simulator_charge(short
     assert vec.batch.t == 0
 
 
+def test_vector_env_holds_each_action_for_action_repeat_steps(short_tou, building):
+    """action_repeat=5 on a 48-step day: 10 steps, the last holding its action for the day's 3 remaining
+    plant steps; each step's reward is minus the cost of the plant steps it held, so the day's return is
+    minus the simulator's cost of the held schedule, and its observations are the single env's there."""
+    u = _schedule(building, short_tou)
+
+    class Held(Constant):
+        def act(self, obs):
+            return np.repeat(u[obs.t - obs.t % 5][None], obs.x.shape[0], axis=0)
+
+    ref = simulate(Held(building), short_tou, building).daily_cost
+    vec = SmallOfficeVecEnv(2, lookahead=3, scenario=short_tou, building=building, action_repeat=5)
+    single = SmallOfficeEnv(lookahead=3, scenario=short_tou, building=building)
+    vec.reset(options={"days": [0, 1]})
+    single.reset(options={"day": 1})
+    total, steps = np.zeros(2), 0
+    while True:
+        a = np.repeat(single.u_to_action(u[5 * steps])[None], 2, axis=0)
+        obs, reward, term, _, _ = vec.step(a)
+        for _ in range(min(5, short_tou.n_steps - 5 * steps)):
+            first, _, _, _, _ = single.step(a[1])
+        np.testing.assert_allclose(obs[1], first, rtol=1e-6)
+        total, steps = total + reward, steps + 1
+        if term.all():
+            break
+    assert steps == 10 and vec.batch.t == short_tou.n_steps
+    np.testing.assert_allclose(-total, ref, rtol=1e-7)
+    with pytest.raises(ValueError, match="action_repeat=0: must be >= 1"):
+        SmallOfficeVecEnv(1, scenario=short_tou, building=building, action_repeat=0)
+
+
 def test_vector_env_is_registered_seeded_and_refuses_bad_days(short_tou, building):
     vec = gym.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point", scenario=short_tou,
                        building=building)

@@ -46,6 +46,37 @@ def test_tiny_ppo_run_tracks_resumes_and_evaluates(tmp_path, monkeypatch):
     assert again["cost_mean"] == pytest.approx(first["cost_mean"], rel=1e-6)
 
 
+def test_policy_decides_every_action_repeat_steps_and_holds_between(short_tou):
+    """At the test RLC asks its policy every trainer.action_repeat steps of the day (from each day's
+    step 0) and holds that action between, as the environment it trained in does."""
+    import numpy as np
+    import torch
+
+    from lbcx.app import build
+    from lbcx.loop.simulate import simulate
+
+    exp = build(compose_config([*TINY, "trainer.action_repeat=5"]))
+    rlc = exp.controller()
+    asked = []
+
+    class Module:  # the mean action grows with each call: a held action is one the policy gave earlier
+        def forward_inference(self, batch):
+            asked.append(len(asked))
+            mean = torch.full((batch["obs"].shape[0], 6), -1.0 + 0.01 * len(asked))
+            return {"action_dist_inputs": torch.cat([mean, torch.zeros_like(mean)], dim=1)}
+
+    rlc._module = Module()
+    for _ in range(2):  # a second rollout starts deciding afresh at its step 0
+        rollout = simulate(rlc, short_tou, exp.building, 3)
+        assert len(asked) in (10, 20)
+        calls = np.repeat(np.arange(len(asked) - 10, len(asked)), 5)[: short_tou.n_steps]
+        expected = np.stack([exp.building.lb + 0.5 * (0.01 * (c + 1)) * (exp.building.ub - exp.building.lb)
+                             for c in calls])
+        np.testing.assert_allclose(rollout.u[0], expected, rtol=1e-6)  # the policy runs in float32
+    with pytest.raises(ValueError, match=r"trainer.action_repeat=0: expected an integer >= 1"):
+        build(compose_config([*TINY, "trainer.action_repeat=0"])).controller()
+
+
 def test_ppo_sees_scaled_rewards_of_the_same_env(short_tou, building):
     """RLC's env creator scales the reward (PPO's value loss is clipped); the cost itself is unchanged."""
     import numpy as np

@@ -443,7 +443,9 @@ def _baselines(building: Any, test: Any, K: int) -> dict[str, float]:
 def rlc_throughput(rlc: Any, train: Any, iterations: int = 3) -> list[dict[str, Any]]:
     """Env steps per second, interleaved in one process: one environment alone, the batch of days the
     trainer samples alone (random actions), RLlib's sampling (policy forward and episode bookkeeping
-    included) and PPO end to end (sampling and learning), each over the same training days."""
+    included) and PPO end to end (sampling and learning), each over the same training days.  With
+    ``trainer.action_repeat`` > 1 an env step of the batch is one decision held for that many plant
+    steps: each row gives plant steps per second too."""
     from lbcx.envs import SmallOfficeEnv, SmallOfficeVecEnv
 
     n_envs = int(rlc.cfg["num_envs_per_env_runner"])
@@ -461,7 +463,9 @@ def rlc_throughput(rlc: Any, train: Any, iterations: int = 3) -> list[dict[str, 
         return done / (time.perf_counter() - tic)
 
     single = SmallOfficeEnv(lookahead=rlc.lookahead, scenario=train, building=rlc.building)
-    vec = SmallOfficeVecEnv(n_envs, lookahead=rlc.lookahead, scenario=train, building=rlc.building)
+    repeat = int(rlc.cfg["action_repeat"])
+    vec = SmallOfficeVecEnv(n_envs, lookahead=rlc.lookahead, scenario=train, building=rlc.building,
+                            action_repeat=repeat)
     rlc._ray()
     algo = rlc.algorithm_config(train).build_algo()
     runner = algo.env_runner_group.local_env_runner if not rlc.cfg["num_env_runners"] else None
@@ -472,7 +476,7 @@ def rlc_throughput(rlc: Any, train: Any, iterations: int = 3) -> list[dict[str, 
         done = algo.train()["num_env_steps_sampled_lifetime"]  # the first iteration warms up
         for _ in range(iterations):
             rows["one environment alone"].append(env_sps(single, 1))
-            rows[f"{n_envs} days as one batch, alone"].append(env_sps(vec, n_envs, 288 * n_envs))
+            rows[f"{n_envs} days as one batch, alone"].append(env_sps(vec, n_envs, 288 // repeat * n_envs))
             steps = 0  # sampled here by hand: RLlib's lifetime count includes them
             if runner is not None:
                 tic = time.perf_counter()
@@ -483,9 +487,11 @@ def rlc_throughput(rlc: Any, train: Any, iterations: int = 3) -> list[dict[str, 
             rows["PPO end to end (sampling + learning)"].append((done - before - steps) / (time.perf_counter() - tic))
     finally:
         algo.stop()
-    layout = f"{rlc.cfg['num_env_runners']} runners x {n_envs} envs, {rlc.hidden_layers}"
+    layout = f"{rlc.cfg['num_env_runners']} runners x {n_envs} envs, {rlc.hidden_layers}, action_repeat {repeat}"
+    held = {name: 1 if name == "one environment alone" else repeat for name in rows}
     return [{"bench": "RLC env steps/s", "variant": f"{name} ({layout})", "env_steps_per_s": round(float(np.median(v))),
-             "range": f"{min(v):.0f}-{max(v):.0f}", "target_env_steps_per_s": 5000.0}
+             "range": f"{min(v):.0f}-{max(v):.0f}", "plant_steps_per_s": round(float(np.median(v)) * held[name]),
+             "target_env_steps_per_s": 5000.0}
             for name, v in rows.items() if v]
 
 

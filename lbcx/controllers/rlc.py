@@ -88,6 +88,8 @@ def _env_creator(cfg: Mapping[str, Any]) -> gym.Env | gym.vector.VectorEnv:
     scale = float(cfg.pop("reward_scale", 1.0))
     if "num_envs" in cfg:
         return SmallOfficeVecEnv(**cfg, reward_scale=scale)
+    if int(cfg.pop("action_repeat", 1)) != 1:
+        raise ValueError("trainer.action_repeat: RLC samples from the vector environment (SmallOfficeVecEnv)")
     env: gym.Env = SmallOfficeEnv(**cfg)
     return env if scale == 1.0 else gym.wrappers.TransformReward(env, lambda r: scale * r)
 
@@ -104,6 +106,9 @@ class RLC(PolicyLearner):
         super().__post_init__()
         lr_setting(self.cfg["lr"])  # bad settings fail here, not after Ray has started
         grad_clip_setting(self.cfg["grad_clip"])
+        if not (isinstance(self.cfg["action_repeat"], int) and self.cfg["action_repeat"] >= 1):
+            raise ValueError(f"trainer.action_repeat={self.cfg['action_repeat']!r}: expected an integer >= 1")
+        self._held: np.ndarray | None = None  # the action held between decisions (action_repeat > 1)
         self._module: Any = None  # the policy (RLlib RLModule) used online
         self._algo: Any = None  # the RLlib algorithm while training can continue
         self._best_state: Any = None  # the best policy's weights so far
@@ -134,7 +139,7 @@ class RLC(PolicyLearner):
         c = self.cfg
         hidden = self.hidden_layers
         env_cfg = {"scenario": train, "building": self.building, "lookahead": self.lookahead,
-                   "reward_scale": float(c["reward_scale"])}
+                   "reward_scale": float(c["reward_scale"]), "action_repeat": int(c["action_repeat"])}
         return (PPOConfig()
                 .environment(env=ENV_NAME, env_config=env_cfg)
                 .env_runners(num_env_runners=int(c["num_env_runners"]),
@@ -274,13 +279,19 @@ class RLC(PolicyLearner):
     def reset(self, scenario: Scenario) -> None:
         if self._module is None:
             raise RuntimeError("RLC has no policy: train it (fit) or give controller.checkpoint=<run id>")
+        self._held = None
 
     @torch.no_grad()
     def act(self, obs: Observation) -> np.ndarray:
+        """The policy's mean action, decided every ``trainer.action_repeat`` steps of the day and held
+        between, as in training."""
+        if self._held is not None and obs.t % int(self.cfg["action_repeat"]) != 0:
+            return self._held
         feats = torch.as_tensor(self.features(obs), dtype=torch.float32)
         dist = self._module.forward_inference({"obs": feats})["action_dist_inputs"]
         mean = dist[:, : dist.shape[1] // 2].numpy()  # Gaussian: the means come first
-        return unit_to_box(self.building, mean)
+        self._held = unit_to_box(self.building, mean)
+        return self._held
 
 
 def _set_initial_log_std(algo: Any, value: float) -> None:

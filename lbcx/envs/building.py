@@ -102,6 +102,13 @@ class DayBatch:
         self.u_prev, self.t = u, self.t + 1
         return terms
 
+    def hold(self, action: np.ndarray, repeat: int) -> np.ndarray:
+        """Apply ``action`` for ``repeat`` steps (fewer at the day's end); their summed cost ``[B]``."""
+        cost = self.step(action)["cost"]
+        for _ in range(min(int(repeat) - 1, self.scenario.n_steps - self.t)):
+            cost = cost + self.step(action)["cost"]
+        return np.asarray(cost, dtype=float)
+
     @property
     def done(self) -> bool:
         return self.t == self.scenario.n_steps
@@ -149,7 +156,9 @@ class SmallOfficeVecEnv(gym.vector.VectorEnv):
     Every day has the scenario's ``n_steps``, so all episodes end on the same step; the step after
     that starts a fresh draw of ``num_envs`` days (reward 0, not terminated), as Gymnasium's
     ``NEXT_STEP`` autoreset does and RLlib's env runners expect.  ``reward_scale`` multiplies the
-    rewards (PPO's value loss is clipped; the cost itself is unchanged).  ``infos`` are empty: the
+    rewards (PPO's value loss is clipped; the cost itself is unchanged).  ``action_repeat``: each
+    step holds its action for that many plant steps (fewer at the day's end) and rewards their
+    summed cost, so a day is ``ceil(n_steps / action_repeat)`` steps.  ``infos`` are empty: the
     cost terms are :class:`SmallOfficeEnv`'s.
     """
 
@@ -157,9 +166,12 @@ class SmallOfficeVecEnv(gym.vector.VectorEnv):
 
     def __init__(self, num_envs: int = 8, program: str = "tou", lookahead: int = 3, split: str = "train",
                  overrides: tuple[str, ...] = (), scenario: Scenario | None = None,
-                 building: Building | None = None, reward_scale: float = 1.0):
+                 building: Building | None = None, reward_scale: float = 1.0, action_repeat: int = 1):
         if int(num_envs) < 1:
             raise ValueError(f"num_envs={num_envs}: must be >= 1")
+        if int(action_repeat) < 1:
+            raise ValueError(f"action_repeat={action_repeat}: must be >= 1 (plant steps an action is held)")
+        self.action_repeat = int(action_repeat)
         scenario, building = _resolve(program, lookahead, split, overrides, scenario, building)
         self.batch = DayBatch(scenario, building, lookahead)
         self.scenario, self.building, self.features = scenario, building, self.batch.features
@@ -185,8 +197,8 @@ class SmallOfficeVecEnv(gym.vector.VectorEnv):
             obs, _ = self.reset()
             zeros = np.zeros(self.num_envs, dtype=bool)
             return obs, np.zeros(self.num_envs), zeros, zeros, {}
-        terms = self.batch.step(np.asarray(actions).reshape(self.num_envs, N_ACTIONS))
+        cost = self.batch.hold(np.asarray(actions).reshape(self.num_envs, N_ACTIONS), self.action_repeat)
         done = self.batch.done
         self._autoreset = done
-        return (self.batch.observe(), -self.reward_scale * np.asarray(terms["cost"], dtype=float),
+        return (self.batch.observe(), -self.reward_scale * cost,
                 np.full(self.num_envs, done), np.zeros(self.num_envs, dtype=bool), {})

@@ -141,6 +141,10 @@ class PPOTrainer:
     #: null: start Ray locally (num_cpus null = all); ``auto`` or ``ray://host:10001`` attaches to a cluster.
     ray_address: str | None = None
     num_cpus: int | None = None
+    #: Plant steps each action is held for (frame skip): the policy decides every action_repeat
+    #: 5-minute steps, in training and at the test, and PPO's env steps, batches and gamma count its
+    #: decisions; 1: every step, as the paper's RLC.
+    action_repeat: int = 1
     val_every: int = 10
     checkpoint_every: int = 10
     resume_from: str | None = None
