@@ -25,7 +25,8 @@ def test_tiny_ppo_run_tracks_resumes_and_evaluates(tmp_path, monkeypatch):
     rid = first["run_id"]
     assert client.get_run(rid).info.status == "FINISHED"
     curve = client.get_metric_history(rid, "train/cost_mean")
-    assert len(curve) == 2 and [m.step for m in curve] == [4, 8]  # 96 steps = 4 episodes of 24 steps
+    # 96 env steps = 12 episodes of 8 decisions (24 plant steps, each decision held for 3 of them)
+    assert len(curve) == 2 and [m.step for m in curve] == [12, 24]
     assert [m.value for m in client.get_metric_history(rid, "train/env_steps")] == [96, 192]
     assert len(client.get_metric_history(rid, "val/cost_mean")) == 2
     paths = {a.path for a in client.list_artifacts(rid, "checkpoints")}
@@ -33,7 +34,7 @@ def test_tiny_ppo_run_tracks_resumes_and_evaluates(tmp_path, monkeypatch):
     # Resume continues the iteration count and the curve, and carries the best policy so far along.
     second = run(compose_config([*TINY, "trainer.iterations=3", f"trainer.resume_from={rid}",
                                  f"mlflow.tracking_uri={uri}"])).iloc[0]
-    assert [m.step for m in client.get_metric_history(second["run_id"], "train/cost_mean")] == [4, 8, 12]
+    assert [m.step for m in client.get_metric_history(second["run_id"], "train/cost_mean")] == [12, 24, 36]
     assert "checkpoints/best" in {a.path for a in client.list_artifacts(second["run_id"], "checkpoints")}
     # Resumed with its budget already spent: no iteration runs, and the run tests the best policy it resumed.
     spent = run(compose_config([*TINY, "trainer.iterations=2", "trainer.checkpoint_every=2",

@@ -12,9 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-#: RLC's default budget in environment steps (the same on every machine; docs/decisions.md has its
-#: wall time here).
-ENV_STEPS_BUDGET = 1_750_000
+#: RLC's default budget in environment steps, the policy's decisions (the same on every machine;
+#: docs/decisions.md has its wall time here).
+ENV_STEPS_BUDGET = 1_830_000
 
 
 @dataclass
@@ -105,8 +105,8 @@ class PPOTrainer:
     plateau_tol: float = 0.005
     #: A number, or RLlib's schedule ``[[env_steps, lr], ...]`` from step 0, linear between its points.
     lr: Any = 3e-4
-    #: Environment steps per update (one day of 288 steps per environment of the 1 x 16 sampling) and
-    #: per SGD minibatch; SGD passes over each batch.
+    #: Environment steps per update (16 x 288: three days of 96 decisions per environment of the
+    #: 1 x 16 sampling at action_repeat 3) and per SGD minibatch; SGD passes over each batch.
     train_batch_size: int = 4608
     minibatch_size: int = 576
     num_epochs: int = 10
@@ -144,7 +144,7 @@ class PPOTrainer:
     #: Plant steps each action is held for (frame skip): the policy decides every action_repeat
     #: 5-minute steps, in training and at the test, and PPO's env steps, batches and gamma count its
     #: decisions; 1: every step, as the paper's RLC.
-    action_repeat: int = 1
+    action_repeat: int = 3
     val_every: int = 10
     checkpoint_every: int = 10
     resume_from: str | None = None
