@@ -157,11 +157,11 @@ class RLC(PolicyLearner):
                                                            free_log_std=bool(c["free_log_std"])))
                 .debugging(seed=self.seed))
 
-    def _restore(self, run_id: str, which: str) -> Any:
-        """An Algorithm from a run's ``checkpoints/<which>`` artifact; its curve into ``history``."""
+    def _restore(self, path: str) -> Any:
+        """An Algorithm from a local copy of a run's checkpoint folder (:func:`artifact_path`); its curve
+        into ``history``."""
         from ray.rllib.algorithms.algorithm import Algorithm
 
-        path = artifact_path(run_id, which)
         self._ray()
         algo = Algorithm.from_checkpoint(str(Path(path) / "algorithm"))
         self.history = json.loads((Path(path) / "history.json").read_text())
@@ -178,7 +178,7 @@ class RLC(PolicyLearner):
         """PPO until the budget is spent or the validation cost plateaus; curves per iteration; the best
         policy is kept for the test."""
         if self.checkpoint:
-            algo = self._restore(self.checkpoint, "best")
+            algo = self._restore(artifact_path(self.checkpoint, "best"))
             self._module = algo.get_module()
             algo.stop()
             return
@@ -187,12 +187,13 @@ class RLC(PolicyLearner):
         if algo is None and c["resume_from"]:
             # The best policy so far comes along, so the resumed run tests (and keeps as checkpoints/best)
             # the best of the whole curve, also when nothing after the resume beats it.
-            best_algo = self._restore(c["resume_from"], "best")
+            best_path = artifact_path(c["resume_from"], "best")
+            best_algo = self._restore(best_path)
             self._best_state = best_algo.get_module().get_state()
             best_algo.stop()
-            algo = self._restore(c["resume_from"], "last")
+            algo = self._restore(artifact_path(c["resume_from"], "last"))
             if tracker is not None:
-                tracker.log_artifacts(artifact_path(c["resume_from"], "best"), artifact_path="checkpoints/best")
+                tracker.log_artifacts(best_path, artifact_path="checkpoints/best")
                 for row in self.history:
                     tracker.log_metrics(_metrics(row), step=int(row["episodes"]))
         elif algo is None:
