@@ -187,3 +187,24 @@ def test_ppo_stabilisers_reach_the_config_and_a_bad_clip_is_refused():
             build(compose_config([*TINY, f"trainer.grad_clip={bad}"])).controller()
     with pytest.raises(ConfigCompositionException, match=r"trainer\.grad_clip"):  # not a number: the schema's type
         compose_config([*TINY, "trainer.grad_clip=fast"])
+
+
+def test_plateau_stop_waits_for_its_share_of_the_budget():
+    """A validation plateau ends training only once trainer.plateau_after of the budget is used (PPO's
+    validation cost can dip early and rise before it falls for good); a share outside [0, 1] is refused."""
+    from lbcx.app import build
+
+    def rlc(*overrides: str):
+        over = [*TINY, "trainer.env_steps=1000", "trainer.plateau_checks=2", *overrides]
+        return build(compose_config(over)).controller()
+
+    flat = [{"iteration": i, "wall_s": float(i), "env_steps": 100.0 * (i + 1), "val/cost_mean": v}
+            for i, v in enumerate([100.0, 90.0, 95.0, 93.0])]  # 400 of 1000 env steps; 2 checks above 90
+    early, late = rlc(), rlc()
+    early.history, late.history = flat, [*flat, {**flat[-1], "env_steps": 500.0}]
+    assert not early.plateau and late.plateau  # the default waits for half the budget
+    anytime = rlc("trainer.plateau_after=0")
+    anytime.history = flat
+    assert anytime.plateau
+    with pytest.raises(ValueError, match=r"trainer\.plateau_after="):
+        rlc("trainer.plateau_after=1.5")

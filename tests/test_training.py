@@ -115,5 +115,11 @@ def test_plateau_waits_for_its_checks_and_counts_only_real_improvements():
     assert not plateaued(rows([100, 90]), 2)  # fewer checks than asked: never
     slow = rows([100, 99.9, 99.8])  # 0.1% better each check
     assert not plateaued(slow, 2, tol=0.0) and plateaued(slow, 2, tol=0.005)
+    from lbcx.learning.training import budget_share
+
+    h = rows([100, None, 80])  # 3 iterations, 200 env steps, 20 s
+    assert budget_share(h, env_steps=800) == 0.25 and budget_share(h, iterations=4) == 0.75
+    assert budget_share(h, iterations=30, env_steps=800, wall_s=40) == 0.5  # the budget nearest its end
+    assert budget_share(h) == 1.0 and budget_share([], env_steps=800) == 0.0
     summary = curve_summary(rows([100, None, 80, 85]))
     assert summary == {"train/env_steps_per_s": 10.0, "train/time_to_best_s": 20.0, "train/env_steps_to_best": 200.0}

@@ -44,7 +44,7 @@ from lbcx.building.physics import N_ACTIONS
 from lbcx.controllers.policy import PolicyLearner
 from lbcx.envs.building import unit_to_box
 from lbcx.learning.trainers import PPOTrainer
-from lbcx.learning.training import artifact_path, curve_summary, metrics, plateaued, score
+from lbcx.learning.training import artifact_path, budget_share, curve_summary, metrics, plateaued, score
 from lbcx.scenario import Observation, Scenario
 
 log = logging.getLogger(__name__)
@@ -108,6 +108,8 @@ class RLC(PolicyLearner):
         grad_clip_setting(self.cfg["grad_clip"])
         if not (isinstance(self.cfg["action_repeat"], int) and self.cfg["action_repeat"] >= 1):
             raise ValueError(f"trainer.action_repeat={self.cfg['action_repeat']!r}: expected an integer >= 1")
+        if not 0.0 <= float(self.cfg["plateau_after"]) <= 1.0:
+            raise ValueError(f"trainer.plateau_after={self.cfg['plateau_after']!r}: expected a share in [0, 1]")
         self._held: np.ndarray | None = None  # the action held between decisions (action_repeat > 1)
         self._module: Any = None  # the policy (RLlib RLModule) used online
         self._algo: Any = None  # the RLlib algorithm while training can continue
@@ -246,8 +248,12 @@ class RLC(PolicyLearner):
 
     @property
     def plateau(self) -> bool:
-        """Whether the validation curve so far has plateaued (``trainer.plateau_checks``, ``plateau_tol``)."""
-        return plateaued(self.history, self.cfg["plateau_checks"], float(self.cfg["plateau_tol"]))
+        """Whether the validation curve so far has plateaued (``trainer.plateau_checks``, ``plateau_tol``) with
+        at least ``trainer.plateau_after`` of the budget used."""
+        c = self.cfg
+        used = budget_share(self.history, c["iterations"], c["env_steps"], c["wall_s"])
+        return used >= float(c["plateau_after"]) and plateaued(self.history, c["plateau_checks"],
+                                                              float(c["plateau_tol"]))
 
     @property
     def train_summary(self) -> dict[str, float]:

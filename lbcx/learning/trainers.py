@@ -100,9 +100,11 @@ class PPOTrainer:
     env_steps: int | None = ENV_STEPS_BUDGET
     wall_s: float | None = None
     #: Stop once ``plateau_checks`` validation checks in a row have not beaten the best before them by
-    #: more than ``plateau_tol`` (relative); null: train to the budget.
+    #: more than ``plateau_tol`` (relative), but not before ``plateau_after`` of the budget is used (PPO's
+    #: validation cost can dip early, rise and fall again); null checks: train to the budget.
     plateau_checks: int | None = 10
     plateau_tol: float = 0.005
+    plateau_after: float = 0.5
     #: A number, or RLlib's schedule ``[[env_steps, lr], ...]`` from step 0, linear between its points.
     lr: Any = 3e-4
     #: Environment steps per update (16 x 288: three days of 96 decisions per environment of the

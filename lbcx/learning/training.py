@@ -120,6 +120,20 @@ def plateaued(history: list[dict[str, float]], checks: int | None, tol: float = 
     return min(vals[-checks:]) > (1.0 - tol) * min(vals[:-checks])
 
 
+def budget_share(history: list[dict[str, float]], iterations: int | None = None, env_steps: float | None = None,
+                 wall_s: float | None = None) -> float:
+    """The share of its budget that ``history`` has used: the largest over the budgets set (iterations,
+    env steps, wall seconds), 1.0 when none is set (nothing but the plateau can end such a run)."""
+    if not history:
+        return 0.0
+    last = history[-1]
+    shares = [len(history) / iterations if iterations else None,
+              last["env_steps"] / env_steps if env_steps else None,
+              last["wall_s"] / wall_s if wall_s else None]
+    shares = [s for s in shares if s is not None]
+    return max(shares) if shares else 1.0
+
+
 def curve_summary(history: list[dict[str, float]]) -> dict[str, float]:
     """What a learning curve cost: env steps per second over the whole run, and the wall seconds and env
     steps at which the best validation cost (the tested checkpoint) was reached."""
