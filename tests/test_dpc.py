@@ -82,6 +82,21 @@ def test_randomized_training_rolls_each_day_through_its_own_drawn_building(short
         DPC(building, "tou", 3, hidden=[8], trainer={"randomize_gains": -0.1})
 
 
+def test_robust_preset_trains_on_drawn_buildings_and_the_default_does_not():
+    """trainer=dpc_robust: the spreads, start spread and epochs chosen on the validation week
+    (docs/decisions.md); the default DPC trainer stays the paper's (no randomisation, 100 epochs); the
+    preset on another controller is refused, naming the trainer it takes."""
+    from lbcx.app import ConfigError, build, compose_config
+
+    robust = build(compose_config(["controller=dpc", "trainer=dpc_robust"])).controller().cfg
+    assert (robust["randomize_dynamics"], robust["randomize_gains"], robust["randomize_T0_k"],
+            robust["epochs"]) == (0.1, 0.2, 1.0, 300)
+    plain = build(compose_config(["controller=dpc"])).controller().cfg
+    assert (plain["randomize_dynamics"], plain["randomize_gains"], plain["epochs"]) == (0.0, 0.0, 100)
+    with pytest.raises(ConfigError, match="does not fit controller=rlc: it takes trainer=ppo"):
+        build(compose_config(["controller=rlc", "trainer=dpc_robust"]))
+
+
 @pytest.mark.parametrize("compile_steps", [0, 3])
 def test_gradient_matches_finite_differences(short_tou, building, compile_steps):
     """The training rollout's gradient, eager and compiled (in pieces of 3 of the 12 steps), against
