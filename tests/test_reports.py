@@ -6,13 +6,15 @@ import subprocess
 import sys
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import mlflow
 import pandas as pd
 import pytest
 
 from lbcx.cli import robustness
 from lbcx.cli.reports import figures, missing_runs, report, results, table_wall_time, tables
-from lbcx.cli.runs import load_condition_runs, load_runs
+from lbcx.cli.runs import kind_of, load_condition_runs, load_runs
+from lbcx.tracking.plots import palette
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -534,6 +536,35 @@ def test_robustness_section_regret_ranking_and_findings(tmp_path, monkeypatch):
     assert "TOU under noise_mid: rbc overtakes mpc-48 (mpc-48 rank 1 -> 2" in found
     text = index.read_text()
     assert "# Robustness" in text and "![fig_robust_forecast.png]" in text and "![fig_robust_plant.png]" in text
+
+
+def test_robustness_figure_colours_each_kind_alike_and_tells_its_variants_apart():
+    """Thirteen cells of five kinds (a commissioning grid's sensors figure): every variant of a kind takes
+    the kind's colour of the paper's figures (mpc@identified is MPC's), and no two cells share colour,
+    marker and line style.  Colouring by the cells' order gave MPC-48 and MPC-CL@identified one look."""
+    cells = {"mpc": 48, "mpc@identified": 48, "mpc@oracle": 48, "mpc@adaptive": 48, "mpcc": 48, "mpccl": 12,
+             "mpccl@identified": 12, "dpc": 3, "dpc+dr": 3, "dpc@identified": 3, "dpc@oracle": 3, "rlc": 3,
+             "rlc@identified": 3}
+    rows = [{"family": fam, "severity": sev, "condition": cond, "program": "tou", "controller": c,
+             "cell": f"{c}-{k}", "regret": 0.05, "low": 0.04, "high": 0.06}
+            for fam, sev, cond in (("perfect", 0.0, "perfect"), ("sensors", 0.05, "mismatch_mid + sensors 0.2 K"))
+            for c, k in cells.items()]
+    fig = robustness.fig_regret(pd.DataFrame(rows), "sensors")
+    ax = fig.axes[0]
+    looks = {}
+    for handle, text in zip(*ax.get_legend_handles_labels(), strict=True):
+        line = handle.lines[0]
+        looks[text] = (line.get_color(), line.get_marker(), str(line.get_linestyle()))
+    assert set(looks) == {f"{c}-{k}" for c, k in cells.items()}
+    assert len(set(looks.values())) == len(cells), looks
+    colours = palette(["mpc", "mpcc", "mpccl", "dpc", "rlc"])
+    for cell, (colour, _, _) in looks.items():
+        assert colour == colours[kind_of(cell.rsplit("-", 1)[0])], cell
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels.index("mpc@oracle-48") < labels.index("mpcc-48") < labels.index("mpccl@identified-12")
+    assert labels.index("dpc-3") < labels.index("dpc+dr-3")  # the plain cell first: the solid line
+    assert looks["dpc-3"][1:] == ("o", "-")
+    plt.close(fig)
 
 
 def test_report_of_a_store_of_robustness_runs_alone_misses_no_paper_grid(tmp_path, monkeypatch):

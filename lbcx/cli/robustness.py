@@ -29,9 +29,9 @@ import numpy as np
 import pandas as pd
 
 from lbcx.cli.compare import Cell, cell_label, compare, daily_costs, find_cell, hottest_fifth
-from lbcx.cli.runs import markdown, table_rel_error
+from lbcx.cli.runs import kind_of, markdown, table_rel_error
 from lbcx.cli.stats import fmt, seed_interval
-from lbcx.tracking.plots import ORDER, PROGRAMS, headless, legend_below, save
+from lbcx.tracking.plots import LINESTYLES, MARKERS, ORDER, PROGRAMS, headless, legend_below, palette, save
 
 #: The pseudo-condition of the perfect condition's runs scored on the hottest fifth of their test days.
 HOTTEST = "perfect, hottest fifth"
@@ -164,7 +164,10 @@ def _family_order(col: pd.Series) -> pd.Series:
 
 
 def _cell_order(cells: pd.DataFrame) -> list[tuple[str, str]]:
-    key = {c: (ORDER.index(c) if c in ORDER else len(ORDER)) for c in cells["controller"]}
+    """(program, cell) by program, then controller kind in the figures' order, the plain cell of a kind
+    before its variants."""
+    key = {c: (ORDER.index(kind_of(c)) if kind_of(c) in ORDER else len(ORDER), c != kind_of(c))
+           for c in cells["controller"]}
     return sorted(set(zip(cells["program"], cells["cell"], strict=True)),
                   key=lambda pc: (PROGRAMS.index(pc[0]) if pc[0] in PROGRAMS else 9,
                                   key[cells.loc[cells["cell"] == pc[1], "controller"].iloc[0]], pc[1]))
@@ -268,15 +271,22 @@ def fig_regret(regret: pd.DataFrame, family: str):
     if d["family"].eq(family).sum() == 0 or not progs:
         return None
     conds = list(d.sort_values(["family", "severity"], key=_family_order)["condition"].drop_duplicates())
+    # A controller's colour is its kind's in every figure (mpc@identified is MPC's); each variant of a
+    # kind (model source, randomised training) takes its own marker and line style.
+    kind = {c: kind_of(c) for c in d["controller"]}
+    colours = palette(sorted(set(kind.values())))
     fig, axes = plt.subplots(1, len(progs), figsize=(6.5 * len(progs), 4.8), squeeze=False)
     for ax, prog in zip(axes[0], progs, strict=True):
         cells = [c for p, c in _cell_order(d) if p == prog]
+        seen: dict[str, int] = {}
         for i, cell in enumerate(cells):
             r = d[(d["program"] == prog) & (d["cell"] == cell)].set_index("condition").reindex(conds)
+            k = kind[r["controller"].dropna().iloc[0]]
+            j = seen[k] = seen.get(k, -1) + 1
             x = np.arange(len(conds)) + 0.06 * (i - (len(cells) - 1) / 2)  # side by side, intervals apart
             err = np.abs(np.vstack([r["regret"] - r["low"], r["high"] - r["regret"]]).astype(float))
-            ax.errorbar(x, r["regret"].to_numpy(float), yerr=err, marker="o", ms=5, capsize=3, lw=1.3,
-                        color=f"C{i % 10}", label=cell)
+            ax.errorbar(x, r["regret"].to_numpy(float), yerr=err, marker=MARKERS[j % len(MARKERS)], ms=5,
+                        capsize=3, lw=1.3, ls=LINESTYLES[j % len(LINESTYLES)], color=colours[k], label=cell)
         ax.set_xticks(np.arange(len(conds)), [c.replace(" + ", "\n+ ") for c in conds])  # "+ sensors" below
         ax.axhline(0.0, color="grey", lw=0.8)
         ax.set(title=f"{prog.upper()}: regret vs {AXES[family]}", ylabel="regret vs OPT of the condition")

@@ -153,6 +153,11 @@ def variant(runs: pd.DataFrame) -> pd.Series:
             + pd.Series(np.where(by_model, "@" + model, ""), index=runs.index))
 
 
+def kind_of(controller: str) -> str:
+    """The controller of a name with its ``variant``: ``mpc@identified`` is MPC, ``dpc+dr`` DPC."""
+    return controller.split("@")[0].split("+")[0]
+
+
 def _one_setting(runs: pd.DataFrame, by: list[str]) -> tuple[pd.DataFrame, list[str]]:
     """Per group of ``by``, the runs of the baseline key with the most (controller, lookahead) cells (ties
     to the newest); the others left out and named."""
