@@ -28,8 +28,9 @@ def main(cfg: DictConfig) -> None:
     from hydra.core.hydra_config import HydraConfig
 
     from lbcx import tracking
-    from lbcx.app import ConfigError, run
-    from lbcx.data import DataError
+    from lbcx.app import run
+    from lbcx.config import ConfigError
+    from lbcx.inputs import DataError
     from lbcx.resources import threads
 
     # The store as the launching shell named it: a relative sqlite path is the launch folder's, also in

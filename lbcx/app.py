@@ -12,8 +12,9 @@
         log      metrics, daily table, trajectories, hottest-day figure (log_results)
 
 ``run.py`` is a thin Hydra entry point around :func:`run`; tests call it with
-configs from Hydra's compose API (:func:`compose_config`).  MLflow is reached
-only through :mod:`lbcx.tracking`.
+configs from Hydra's compose API (:func:`lbcx.config.compose_config`).  The checks of a config's
+values are :func:`lbcx.config.validate`; what one config builds is :mod:`lbcx.experiment.assembly`.
+MLflow is reached only through :mod:`lbcx.tracking`.
 """
 
 from __future__ import annotations
@@ -22,300 +23,43 @@ import contextlib
 import logging
 import tempfile
 import time
-from dataclasses import dataclass, field, replace
-from functools import partial
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
-from hydra import compose, initialize_config_dir
-from hydra.utils import get_object, instantiate
+from hydra.utils import get_object
 from omegaconf import DictConfig, OmegaConf
 
-from lbcx import config as schema
 from lbcx import tracking
-from lbcx.building.physics import N_ACTIONS, Building
-from lbcx.data import GainsModel, Inputs, load_inputs, select_days
-from lbcx.data.series import STEPS_PER_DAY
-from lbcx.forecast import PERFECT, Forecast
-from lbcx.identify import Fit, Trajectories, save_model
-from lbcx.identify.protocol import Exact, Source
-from lbcx.learning.trainers import SCHEMAS, NoTrainer
+from lbcx.config import CONF_DIR, ConfigError
+from lbcx.experiment.assembly import Experiment, build, sensed
+from lbcx.identify import Fit, save_model
+from lbcx.inputs.scenario import Scenario
 from lbcx.loop.metrics import daily_kpis, solver_metrics
 from lbcx.loop.simulate import Rollout, simulate
-from lbcx.plant import EXACT, Sensors
-from lbcx.programs import Program
 from lbcx.resources import memory
 from lbcx.resources.threads import use_threads
-from lbcx.scenario import Scenario, make_scenario
 from lbcx.tracking.plots import K_FREE, fig_hottest_day, headless, save
 
 log = logging.getLogger(__name__)
-#: The model source of an experiment built without one (the published model).
-EXACT_MODEL = Exact()
-
-#: The project's Hydra config folder.
-CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 
 
-def compose_config(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
-    """The experiment config with Hydra overrides, outside a Hydra app (tools, benchmarks, tests)."""
-    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
-        return compose("config", overrides=list(overrides))
-
-
-class ConfigError(ValueError):
-    """A configuration value that cannot work; the message names the key."""
-
-
-def validate(cfg: DictConfig) -> None:
-    """Refuse bad configs before any work starts, naming the key."""
-    _check_shape(cfg)
-    problems = [
-        schema.check_target_keys(cfg.controller, "controller", bound=("building",)),
-        schema.check_target_keys(cfg.program, "program"),
-        schema.check_target_keys(cfg.forecast, "forecast"),
-        schema.check_target_keys(cfg.plant, "plant"),
-        schema.check_target_keys(cfg.model, "model"),
-        schema.unknown_keys([str(k) for k in cfg.building], ["params", "gains", "model"], "building"),
-        schema.unknown_keys(list(cfg.building.params), list(Building.__dataclass_fields__), "building.params"),
-        schema.check_target_keys(OmegaConf.create({"_target_": "lbcx.data.GainsModel", **cfg.building.gains}),
-                                 "building.gains"),
-        _trainer_problem(cfg),
-    ]
-    if (msg := next((p for p in problems if p), None)) is not None:
-        raise ConfigError(msg)
-    model = cfg.building.get("model")
-    if model is not None and not Path(str(model)).expanduser().is_file():
-        raise ConfigError(f"building.model={model}: file not found (a model file from python -m lbcx.cli.identify, "
-                          "or null for the published model)")
-    _check_values(cfg)
-
-
-def _check_shape(cfg: DictConfig) -> None:
-    """Keys the schema knows, values set, groups chosen, the lookahead, action box and day window."""
-    if (msg := schema.unknown_schema_keys(cfg)) is not None:
-        raise ConfigError(msg)
-    missing = sorted(k for k in OmegaConf.missing_keys(cfg) if not k.startswith("hydra"))
-    if missing:
-        raise ConfigError(f"{missing[0]}: required value not set (`???` in the config); give it on the "
-                          f"command line, e.g. {missing[0]}=...")
-    if "_target_" not in cfg.controller:
-        raise ConfigError("controller: missing _target_ (pick one of conf/controller/*.yaml)")
-    for group in ("program", "forecast", "plant", "model"):
-        if "_target_" not in cfg[group]:
-            raise ConfigError(f"{group}: missing _target_ (pick one of conf/{group}/*.yaml)")
-    k = cfg.lookahead
-    if not isinstance(k, int) or not 1 <= k <= STEPS_PER_DAY:
-        raise ConfigError(f"lookahead={k}: must be an integer number of 5-minute steps in 1..{STEPS_PER_DAY}")
-    lo, hi = cfg.building.params.u_min, cfg.building.params.u_max
-    for key, v in (("u_min", lo), ("u_max", hi)):
-        if not OmegaConf.is_list(v):
-            raise ConfigError(f"building.params.{key}={v}: expected a list of {N_ACTIONS} numbers (m_1..m_5, T_supply)")
-        if len(v) != N_ACTIONS:
-            raise ConfigError(f"building.params.{key}: {len(v)} entries, expected {N_ACTIONS} (m_1..m_5, T_supply)")
-    for i, (a, b) in enumerate(zip(lo, hi, strict=True)):
-        if a > b:
-            raise ConfigError(f"building.params.u_min[{i}]={a} > building.params.u_max[{i}]={b}")
-    s, n = cfg.days.start_step, cfg.days.n_steps
-    if not (0 <= s < STEPS_PER_DAY and 1 <= n <= STEPS_PER_DAY - s):
-        raise ConfigError(f"days.start_step={s}, days.n_steps={n}: window does not fit a day of "
-                          f"{STEPS_PER_DAY} steps")
-
-
-def _trainer_problem(cfg: DictConfig) -> str | None:
-    """The trainer against the one its controller reads (a trainer it does not use would be ignored,
-    yet be part of the config hash: the same run twice under two hashes).  Its keys and types were
-    checked by Hydra against the trainer's own schema (:mod:`lbcx.learning.trainers`)."""
-    wanted = schema.trainer_schema(cfg.controller)
-    given = OmegaConf.get_type(cfg.trainer)
-    name = cfg.trainer.get("name", "none")
-    if given is NoTrainer or given is wanted:
-        return None
-    if wanted is None:
-        return f"trainer={name}: controller={cfg.controller.name} takes no trainer (trainer=none)"
-    expected = next((n for n, s in SCHEMAS.items() if s is wanted), wanted.__name__)
-    return f"trainer={name} does not fit controller={cfg.controller.name}: it takes trainer={expected}"
-
-
-def _check_values(cfg: DictConfig) -> None:
-    """Counts, the seed and the data files."""
-    if cfg.workers < 1:
-        raise ConfigError(f"workers={cfg.workers}: must be at least 1")
-    if cfg.threads is not None and cfg.threads < 1:
-        raise ConfigError(f"threads={cfg.threads}: must be at least 1 (or null: the cores this job was given)")
-    if cfg.seed < 0:
-        raise ConfigError(f"seed={cfg.seed}: must be a non-negative integer (numpy and torch seeds)")
-    for key in ("data", "test_data"):
-        data = cfg.get(key)
-        if data is None:
-            continue
-        if data.name == "csv" and not data.exogenous_csv:
-            raise ConfigError(f"{key}=csv: {key}.exogenous_csv is not set; give {key}.exogenous_csv=/path/to/file.csv")
-        if data.exogenous_csv is not None and not Path(data.exogenous_csv).expanduser().is_file():
-            raise ConfigError(f"{key}.exogenous_csv={data.exogenous_csv}: file not found")
-        if data.dir is not None and not Path(data.dir).is_dir():
-            raise ConfigError(f"{key}.dir={data.dir}: not a directory")
-    for split in ("train", "val", "test"):
-        n = cfg.days[split].hottest
-        if n is not None and n < 1:
-            raise ConfigError(f"days.{split}.hottest={n}: must be >= 1 (or null: every selected day)")
-
-
-@dataclass
-class Experiment:
-    """Everything built from one config, before any controller runs."""
-
-    cfg: DictConfig
-    inputs: Inputs
-    program: Program
-    #: The days of each split (``train``, ``val``, ``test``), disjoint.
-    days: dict[str, list[pd.Timestamp]]
-    #: What controllers are told of the weather ahead.
-    forecast: Forecast = PERFECT
-    #: The building the closed loop steps (the model itself unless ``plant`` says otherwise).
-    plant: Building | None = None
-    #: The test days' site (``test_data``); None: ``inputs``.
-    test_inputs: Inputs | None = None
-    #: What controllers read of the zone temperatures on the test days (the plant's sensors).
-    sensors: Sensors = EXACT
-    #: The controllers' model when the ``model`` group gives another than the published one (None).
-    model: Building | None = None
-    #: How ``model`` was identified from the building's operation (``model=identified``).
-    identified: Fit | None = None
-    #: Where the model comes from (``conf/model``): it also runs the test days (``model=adaptive``
-    #: re-identifies between them).
-    source: Source = EXACT_MODEL
-
-    @property
-    def test_site(self) -> Inputs:
-        """The inputs of the test days (another site under a climate shift)."""
-        return self.inputs if self.test_inputs is None else self.test_inputs
-
-    @property
-    def building(self) -> Building:
-        """The model the controllers plan and train with."""
-        return self.inputs.building if self.model is None else self.model
-
-    @property
-    def simulated(self) -> Building:
-        """The building the closed loop steps."""
-        return self.inputs.building if self.plant is None else self.plant
-
-    def scenario(self, split: str) -> Scenario:
-        """The days of ``split``; learners' days (train, val) on perfect forecasts unless
-        ``forecast_in_training``, and always with exact sensors (they train on the model)."""
-        forecast = self.forecast if split == "test" or self.cfg.forecast_in_training else PERFECT
-        inputs = self.test_site if split == "test" else self.inputs
-        sc = make_scenario(inputs, self.program, self.days[split], self.cfg.days.start_step,
-                           self.cfg.days.n_steps, forecast=forecast)
-        return replace(sc, sensors=self.sensors) if split == "test" else sc
-
-    def controller(self, cfg: DictConfig | None = None) -> Any:
-        """The controller on the model; an oracle (OPT, ``oracle = True``) on the plant it is the optimum of."""
-        # _partial_: the building is a frozen dataclass, not config; pass it at call time.
-        make = instantiate(cfg if cfg is not None else self.cfg.controller, _partial_=True, _convert_="all")
-        return make(building=self.simulated if getattr(make.func, "oracle", False) else self.building)
-
-
-def _days(cfg: DictConfig, split: str, inputs: Inputs) -> list[pd.Timestamp]:
-    sel = cfg.days[split]
-    try:
-        days = select_days(sel.start, sel.end, sel.limit, list(sel.dates) if sel.dates else None,
-                           key=f"days.{split}")
-    except ValueError as err:
-        raise ConfigError(str(err)) from err
-    steps = inputs.exogenous.index.normalize().value_counts()
-    short = [d.strftime("%Y-%m-%d") for d in days if steps.get(d, 0) < STEPS_PER_DAY]
-    if short:
-        span = f"{inputs.exogenous_path} ({inputs.exogenous.index[0]} to {inputs.exogenous.index[-1]})"
-        if len(short) == len(days):
-            raise ConfigError(f"days.{split}: the selection matches no whole day of {span}")
-        named = ", ".join(short[:3]) + (", ..." if len(short) > 3 else "")
-        raise ConfigError(f"days.{split}: {len(short)} of {len(days)} selected days ({named}) are not whole "
-                          f"days of {span}")
-    if sel.hottest is not None:  # the hottest N, kept in date order
-        mean_t = inputs.exogenous["T_oa"].groupby(inputs.exogenous.index.normalize()).mean()
-        keep = set(sorted(days, key=lambda d: -mean_t[d])[: sel.hottest])
-        days = [d for d in days if d in keep]
-    return days
-
-
-def _disjoint(days: dict[str, list[pd.Timestamp]]) -> None:
-    """Refuse splits that share a day: a day seen in training or validation is no test of a learner."""
-    names = list(days)
-    for i, a in enumerate(names):
-        for b in names[i + 1:]:
-            common = sorted(set(days[a]) & set(days[b]))
-            if common:
-                named = ", ".join(d.strftime("%Y-%m-%d") for d in common[:3]) + (", ..." if len(common) > 3 else "")
-                raise ConfigError(f"days.{a} and days.{b} overlap on {len(common)} day(s) ({named}): "
-                                  "the splits must be disjoint")
-
-
-def build(cfg: DictConfig) -> Experiment:
-    """Validate the config and load every input."""
-    validate(cfg)
-    inputs = _site(cfg, cfg.data)
-    test_inputs = None if cfg.get("test_data") is None else _site(cfg, cfg.test_data)
-    program = instantiate(cfg.program)
-    days = {split: _days(cfg, split, test_inputs if split == "test" and test_inputs else inputs)
-            for split in ("train", "val", "test")}
-    _disjoint(days)
-    try:
-        forecast, plant, source = instantiate(cfg.forecast), instantiate(cfg.plant), instantiate(cfg.model)
-    except Exception as err:  # hydra wraps the models' own ValueError
-        raise ConfigError(str(err.__cause__ or err)) from err
-    exp = Experiment(cfg, inputs, program, days, forecast, plant.building(inputs.building), test_inputs,
-                     plant.sensors)
-    model, fit = source.model(inputs.building, exp.simulated, partial(operate, exp))
-    return replace(exp, model=None if model is inputs.building else model, identified=fit, source=source)
-
-
-def operate(exp: Experiment, operator: str, n_days: int | None) -> Trajectories:
-    """Commissioning data: the building under ``conf/controller/<operator>.yaml`` (on the published model)
-    on its first ``n_days`` training days of the plant, the zone temperatures as its sensors read them."""
-    node = OmegaConf.load(CONF_DIR / "controller" / f"{operator}.yaml")
-    node.pop("defaults", None)
-    root = OmegaConf.create({"program": OmegaConf.to_container(exp.cfg.program, resolve=True),
-                             "trainer": {"name": "none"}, "progress": False, "seed": exp.cfg.seed,
-                             "lookahead": exp.cfg.lookahead, "operator": node})
-    controller = instantiate(root.operator, _partial_=True, _convert_="all")(building=exp.inputs.building)
-    days = exp.days["train"][:n_days]
-    sc = make_scenario(exp.inputs, exp.program, days, exp.cfg.days.start_step, exp.cfg.days.n_steps)
-    r = simulate(controller, sc, exp.simulated, exp.cfg.lookahead)
-    return sensed(exp, r, f"{operator} on {len(days)} training days")
-
-
-def sensed(exp: Experiment, r: Rollout, source: str) -> Trajectories:
-    """A rollout's operating data as the plant's sensors read the zone temperatures."""
-    sc = r.scenario
-    T = np.stack([exp.sensors.read(r.T[:, t], sc.days, sc.first_step + t) for t in range(sc.n_steps)], axis=1)
-    return Trajectories(tuple(d.strftime("%Y-%m-%d") for d in sc.days), T, r.u, sc.w[:, : sc.n_steps], source)
-
-
-def _site(cfg: DictConfig, data: DictConfig) -> Inputs:
-    """The published files and one site's weather and gains (``data`` or ``test_data``)."""
-    gains = GainsModel(**OmegaConf.to_container(cfg.building.gains, resolve=True), tmy_file=data.tmy_file)
-    params = OmegaConf.to_container(cfg.building.params, resolve=True)
-    return load_inputs(gains, data.exogenous_csv, params, data.dir, model_file=cfg.building.get("model"))
+# --- the pipeline -------------------------------------------------------------------------------------------
 
 
 def evaluate(exp: Experiment, controller: Any, scenario: Scenario) -> tuple[Rollout, pd.DataFrame]:
-    """Closed loop on the exact plant and the per-day KPIs; the model source runs the days (an adaptive
+    """Closed loop on the test plant and the per-day KPIs; the model source runs the days (an adaptive
     one re-identifies between them: its fits are logged on the active run)."""
 
     def run(c: Any, sc: Scenario) -> Rollout:
-        return simulate(c, sc, exp.simulated, exp.cfg.lookahead, progress=exp.cfg.progress, workers=exp.cfg.workers)
+        return simulate(c, sc, exp.test_plant(), exp.cfg.lookahead, progress=exp.cfg.progress, workers=exp.cfg.workers)
 
     rollout, fits = exp.source.test(controller, scenario, run, lambda r: sensed(exp, r, "the test days so far"))
     if fits:
         log_adaptive(fits)
     return rollout, daily_kpis(rollout, exp.building.dt_h)
-
-
-# --- the pipeline -------------------------------------------------------------------------------------------
 
 
 def run(cfg: DictConfig) -> pd.DataFrame:

@@ -8,6 +8,9 @@ is loaded.  Each trainer has its own schema (:mod:`lbcx.learning.trainers`), sel
 its YAML file.  The groups whose content is a ``_target_`` and its arguments
 (building, program, controller) are typed ``Any`` here; their keys are checked
 against the signature of the target by :func:`check_target_keys`.
+
+:func:`validate` is every check of a composed config's values, run before any data is loaded:
+a bad value is one :class:`ConfigError` naming its key.
 """
 
 from __future__ import annotations
@@ -19,11 +22,14 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
 from hydra.utils import get_object
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-from lbcx.learning.trainers import SCHEMAS
+from lbcx.building.physics import N_ACTIONS, Building
+from lbcx.inputs.series import STEPS_PER_DAY
+from lbcx.learning.trainers import SCHEMAS, NoTrainer
 
 #: Keys Hydra's ``instantiate`` reads itself.
 HYDRA_KEYS = {"_target_", "_partial_", "_convert_", "_recursive_", "_args_"}
@@ -81,11 +87,11 @@ class LbcxConfig:
     program: Any = MISSING
     controller: Any = MISSING
     trainer: Any = MISSING
-    #: What controllers are told of the weather ahead (``conf/forecast``, :mod:`lbcx.forecast`).
+    #: What controllers are told of the weather ahead (``conf/forecast``, :mod:`lbcx.inputs.forecast`).
     forecast: Any = MISSING
     #: Learners train and validate on ``forecast`` too; false: on perfect forecasts.
     forecast_in_training: bool = True
-    #: The building the simulator runs (``conf/plant``, :mod:`lbcx.plant`); controllers keep the model.
+    #: The building the simulator runs (``conf/plant``, :mod:`lbcx.plants.rom`); controllers keep the model.
     plant: Any = MISSING
     #: Where the controllers' model comes from (``conf/model``, :mod:`lbcx.identify.protocol`): the
     #: published one (``exact``) or identified from the building's own operation (``identified``).
@@ -207,3 +213,112 @@ def trainer_schema(node: DictConfig) -> type | None:
 
 
 register()
+
+
+# --- the values of a composed config -----------------------------------------------------------------
+
+CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+
+
+def compose_config(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
+    """The experiment config with Hydra overrides, outside a Hydra app (tools, benchmarks, tests)."""
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        return compose("config", overrides=list(overrides))
+
+
+class ConfigError(ValueError):
+    """A configuration value that cannot work; the message names the key."""
+
+
+def validate(cfg: DictConfig) -> None:
+    """Refuse bad configs before any work starts, naming the key."""
+    _check_shape(cfg)
+    problems = [
+        check_target_keys(cfg.controller, "controller", bound=("building",)),
+        check_target_keys(cfg.program, "program"),
+        check_target_keys(cfg.forecast, "forecast"),
+        check_target_keys(cfg.plant, "plant"),
+        check_target_keys(cfg.model, "model"),
+        unknown_keys([str(k) for k in cfg.building], ["params", "gains", "model"], "building"),
+        unknown_keys(list(cfg.building.params), list(Building.__dataclass_fields__), "building.params"),
+        check_target_keys(OmegaConf.create({"_target_": "lbcx.inputs.GainsModel", **cfg.building.gains}),
+                                 "building.gains"),
+        _trainer_problem(cfg),
+    ]
+    if (msg := next((p for p in problems if p), None)) is not None:
+        raise ConfigError(msg)
+    model = cfg.building.get("model")
+    if model is not None and not Path(str(model)).expanduser().is_file():
+        raise ConfigError(f"building.model={model}: file not found (a model file from python -m lbcx.cli.identify, "
+                          "or null for the published model)")
+    _check_values(cfg)
+
+
+def _check_shape(cfg: DictConfig) -> None:
+    """Keys the schema knows, values set, groups chosen, the lookahead, action box and day window."""
+    if (msg := unknown_schema_keys(cfg)) is not None:
+        raise ConfigError(msg)
+    missing = sorted(k for k in OmegaConf.missing_keys(cfg) if not k.startswith("hydra"))
+    if missing:
+        raise ConfigError(f"{missing[0]}: required value not set (`???` in the config); give it on the "
+                          f"command line, e.g. {missing[0]}=...")
+    if "_target_" not in cfg.controller:
+        raise ConfigError("controller: missing _target_ (pick one of conf/controller/*.yaml)")
+    for group in ("program", "forecast", "plant", "model"):
+        if "_target_" not in cfg[group]:
+            raise ConfigError(f"{group}: missing _target_ (pick one of conf/{group}/*.yaml)")
+    k = cfg.lookahead
+    if not isinstance(k, int) or not 1 <= k <= STEPS_PER_DAY:
+        raise ConfigError(f"lookahead={k}: must be an integer number of 5-minute steps in 1..{STEPS_PER_DAY}")
+    lo, hi = cfg.building.params.u_min, cfg.building.params.u_max
+    for key, v in (("u_min", lo), ("u_max", hi)):
+        if not OmegaConf.is_list(v):
+            raise ConfigError(f"building.params.{key}={v}: expected a list of {N_ACTIONS} numbers (m_1..m_5, T_supply)")
+        if len(v) != N_ACTIONS:
+            raise ConfigError(f"building.params.{key}: {len(v)} entries, expected {N_ACTIONS} (m_1..m_5, T_supply)")
+    for i, (a, b) in enumerate(zip(lo, hi, strict=True)):
+        if a > b:
+            raise ConfigError(f"building.params.u_min[{i}]={a} > building.params.u_max[{i}]={b}")
+    s, n = cfg.days.start_step, cfg.days.n_steps
+    if not (0 <= s < STEPS_PER_DAY and 1 <= n <= STEPS_PER_DAY - s):
+        raise ConfigError(f"days.start_step={s}, days.n_steps={n}: window does not fit a day of "
+                          f"{STEPS_PER_DAY} steps")
+
+
+def _trainer_problem(cfg: DictConfig) -> str | None:
+    """The trainer against the one its controller reads (a trainer it does not use would be ignored,
+    yet be part of the config hash: the same run twice under two hashes).  Its keys and types were
+    checked by Hydra against the trainer's own schema (:mod:`lbcx.learning.trainers`)."""
+    wanted = trainer_schema(cfg.controller)
+    given = OmegaConf.get_type(cfg.trainer)
+    name = cfg.trainer.get("name", "none")
+    if given is NoTrainer or given is wanted:
+        return None
+    if wanted is None:
+        return f"trainer={name}: controller={cfg.controller.name} takes no trainer (trainer=none)"
+    expected = next((n for n, s in SCHEMAS.items() if s is wanted), wanted.__name__)
+    return f"trainer={name} does not fit controller={cfg.controller.name}: it takes trainer={expected}"
+
+
+def _check_values(cfg: DictConfig) -> None:
+    """Counts, the seed and the data files."""
+    if cfg.workers < 1:
+        raise ConfigError(f"workers={cfg.workers}: must be at least 1")
+    if cfg.threads is not None and cfg.threads < 1:
+        raise ConfigError(f"threads={cfg.threads}: must be at least 1 (or null: the cores this job was given)")
+    if cfg.seed < 0:
+        raise ConfigError(f"seed={cfg.seed}: must be a non-negative integer (numpy and torch seeds)")
+    for key in ("data", "test_data"):
+        data = cfg.get(key)
+        if data is None:
+            continue
+        if data.name == "csv" and not data.exogenous_csv:
+            raise ConfigError(f"{key}=csv: {key}.exogenous_csv is not set; give {key}.exogenous_csv=/path/to/file.csv")
+        if data.exogenous_csv is not None and not Path(data.exogenous_csv).expanduser().is_file():
+            raise ConfigError(f"{key}.exogenous_csv={data.exogenous_csv}: file not found")
+        if data.dir is not None and not Path(data.dir).is_dir():
+            raise ConfigError(f"{key}.dir={data.dir}: not a directory")
+    for split in ("train", "val", "test"):
+        n = cfg.days[split].hottest
+        if n is not None and n < 1:
+            raise ConfigError(f"days.{split}.hottest={n}: must be >= 1 (or null: every selected day)")

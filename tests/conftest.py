@@ -21,7 +21,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 
 def pytest_configure(config):
-    from lbcx.data.fetch import DataError, fetch_all
+    from lbcx.inputs.fetch import DataError, fetch_all
 
     try:
         fetch_all()
@@ -31,7 +31,7 @@ def pytest_configure(config):
 
 @pytest.fixture(scope="session")
 def inputs():
-    from lbcx.data import load_inputs
+    from lbcx.inputs import load_inputs
 
     return load_inputs()
 
@@ -43,7 +43,7 @@ def building(inputs):
 
 @pytest.fixture(scope="session")
 def model():
-    from lbcx.data.fetch import fetch, load_model
+    from lbcx.inputs.fetch import fetch, load_model
 
     return load_model(fetch("models.p"))
 
@@ -51,9 +51,9 @@ def model():
 @pytest.fixture(scope="session")
 def short_tou(inputs):
     """Two August days, 10:00-14:00 (48 steps): crosses the TOU peak at 12:00."""
-    from lbcx.data import select_days
-    from lbcx.programs import TOU
-    from lbcx.scenario import make_scenario
+    from lbcx.inputs import select_days
+    from lbcx.inputs.programs import TOU
+    from lbcx.inputs.scenario import make_scenario
 
     return make_scenario(inputs, TOU(), select_days("2020-08-03", "2020-08-04"), start_step=120, n_steps=48,
                          T0=24.0)

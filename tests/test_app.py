@@ -12,7 +12,9 @@ import pandas as pd
 import pytest
 from hydra.errors import ConfigCompositionException, MissingConfigException
 
-from lbcx.app import ConfigError, build, compose_config, run
+from lbcx.app import run
+from lbcx.config import ConfigError, compose_config
+from lbcx.experiment.assembly import build
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = ["days.test.limit=1", "days.train.limit=1", "days.val.limit=1", "days.start_step=120", "days.n_steps=24",
@@ -269,7 +271,8 @@ def test_deterministic_controllers_run_once_across_seeds(store):
 def test_experiment_seeds_select_the_jobs_of_a_sweep():
     from omegaconf import OmegaConf
 
-    from lbcx.app import CONF_DIR, in_grid
+    from lbcx.app import in_grid
+    from lbcx.config import CONF_DIR
 
     assert OmegaConf.load(CONF_DIR / "experiment" / "paper.yaml").hydra.sweeper.params.seed == "0,1,2"
     seeds = {c: [s for s in (0, 1, 2) if in_grid(cfg_of("+experiment=paper", f"controller={c}", "lookahead=3",

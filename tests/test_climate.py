@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from lbcx import tracking
-from lbcx.app import ConfigError, build, compose_config
+from lbcx.config import ConfigError, compose_config
+from lbcx.experiment.assembly import build
 
 BASE = ["program=tou", "days.test.limit=3", "progress=false"]
 

@@ -11,7 +11,7 @@ from lbcx.controllers.constant import Constant
 from lbcx.controllers.opt import OPT
 from lbcx.controllers.rbc import RBC, grid_search, setpoint_profile
 from lbcx.controllers.replay import Replay, write_schedule
-from lbcx.data import DataError
+from lbcx.inputs import DataError
 from lbcx.loop.metrics import daily_kpis
 from lbcx.loop.simulate import simulate
 
@@ -172,8 +172,8 @@ def test_simulator_clips_and_conserves(short_tou, building):
     assert np.allclose(r.u[:, :, :5].max(axis=(0, 1)), building.ub[:5])
     assert np.allclose(r.u[:, :, 5], building.lb[5])
     # Conservation: the recorded trajectory is the model's, and the cost is the sum of its terms.
-    x1 = phy.step(building, r.x[:, 0], r.u[:, 0], short_tou.w[:, 0])
-    assert np.allclose(r.x[:, 1], x1)
+    x1 = phy.step(building, building.state_from_temps(r.T[:, 0]), r.u[:, 0], short_tou.w[:, 0])
+    assert np.allclose(building.state_from_temps(r.T[:, 1]), x1)
     assert np.allclose(r.cost, r.energy_cost + r.comfort_cost + r.pc_cost)
     k = daily_kpis(r, building.dt_h)
     assert np.allclose(k["energy_kwh"], r.p_total.sum(1) / 12)
@@ -238,9 +238,9 @@ def test_squared_distance_forms_agree(building):
 @pytest.mark.parametrize("program", ["tou", "pc"])
 def test_smooth_and_kinked_day_problems_agree(program, inputs, building):
     """OPT's aux-variable NLP (the default) and the plain max(., 0)^2 NLP reach the same day optimum (to 0.05%)."""
-    from lbcx.data import select_days
-    from lbcx.programs import PC, TOU
-    from lbcx.scenario import make_scenario
+    from lbcx.inputs import select_days
+    from lbcx.inputs.programs import PC, TOU
+    from lbcx.inputs.scenario import make_scenario
     from lbcx.solvers.nlp import build_day_problem
 
     prog = TOU() if program == "tou" else PC()
@@ -278,9 +278,9 @@ def _hot_pc_window(inputs):
     """One PC day from 12:30 (the 15 kW event), 24 steps, outdoor air 30 C and no heat gains."""
     from dataclasses import replace
 
-    from lbcx.data import select_days
-    from lbcx.programs import PC
-    from lbcx.scenario import make_scenario
+    from lbcx.inputs import select_days
+    from lbcx.inputs.programs import PC
+    from lbcx.inputs.scenario import make_scenario
 
     sc = make_scenario(inputs, PC(), select_days("2020-08-03", "2020-08-03"), start_step=150, n_steps=24)
     w = np.zeros_like(sc.w)
@@ -316,9 +316,9 @@ def test_daily_kpis_by_hand(inputs, building):
 def test_rtp_is_charged_in_the_closed_loop_and_opt_plans_on_it(inputs, building):
     """RTP days are charged the realised price (not the DAP the controllers see), and OPT, the
     hindsight optimum, plans on what is charged: its objective is the simulated cost."""
-    from lbcx.data import select_days
-    from lbcx.programs import RTP
-    from lbcx.scenario import make_scenario
+    from lbcx.inputs import select_days
+    from lbcx.inputs.programs import RTP
+    from lbcx.inputs.scenario import make_scenario
 
     days = select_days("2020-08-03", "2020-08-04")
     sc = make_scenario(inputs, RTP(), days, start_step=120, n_steps=48, T0=24.0)

@@ -10,10 +10,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from lbcx.data import DataError, select_days
-from lbcx.data.fetch import fetch, file_sha256, load_model, safe_unpickle
-from lbcx.data.series import load_comfort_band, load_exogenous
-from lbcx.data.weather import GainsModel, generate
+from lbcx.inputs import DataError, select_days
+from lbcx.inputs.fetch import fetch, file_sha256, load_model, safe_unpickle
+from lbcx.inputs.series import load_comfort_band, load_exogenous
+from lbcx.inputs.weather import GainsModel, generate
 
 
 def test_fetch_uses_data_dir_and_checks_hash(tmp_path, monkeypatch):
@@ -33,7 +33,7 @@ def test_missing_file_without_network_names_the_file(tmp_path, monkeypatch):
     monkeypatch.setenv("LBCX_CACHE_DIR", str(tmp_path / "cache"))
     import importlib
 
-    fetch_module = importlib.import_module("lbcx.data.fetch")
+    fetch_module = importlib.import_module("lbcx.inputs.fetch")
     monkeypatch.setattr(fetch_module, "BASE_URL", "http://127.0.0.1:9/")  # nothing listens there
     with pytest.raises(DataError, match=r"models.p: not in LBCX_DATA_DIR .* downloading .* set LBCX_DATA_DIR to"):
         fetch("models.p", tmp_path)
@@ -136,8 +136,8 @@ def test_timestamps_with_utc_offset_are_refused(exo_csv, index, first):
 
 @pytest.mark.parametrize("tmy_file", ["723170TYA.CSV", "12839.tm2"])
 def test_generated_sites_pass_the_ranges_with_margin(tmy_file):
-    from lbcx.data import load_inputs
-    from lbcx.data.series import EXO_RANGES
+    from lbcx.inputs import load_inputs
+    from lbcx.inputs.series import EXO_RANGES
 
     exo = load_inputs(GainsModel(tmy_file=tmy_file)).exogenous
     lo, hi, _ = EXO_RANGES["Q_solar"]
@@ -146,9 +146,9 @@ def test_generated_sites_pass_the_ranges_with_margin(tmy_file):
 
 
 def test_too_few_days_names_file(exo_csv, inputs):
-    from lbcx.data import Inputs
-    from lbcx.programs import TOU
-    from lbcx.scenario import make_scenario
+    from lbcx.inputs import Inputs
+    from lbcx.inputs.programs import TOU
+    from lbcx.inputs.scenario import make_scenario
 
     _, path = exo_csv
     short = Inputs(inputs.building, inputs.prices, load_exogenous(path), path, inputs.band_lo, inputs.band_hi,
@@ -181,7 +181,7 @@ def test_select_days_errors():
 
 
 def test_cache_is_reused(tmp_path, monkeypatch):
-    from lbcx.data.weather import cached_exogenous
+    from lbcx.inputs.weather import cached_exogenous
 
     g = GainsModel()
     p1 = cached_exogenous(g, "2020-08-01", "2020-08-02", tmp_path)
@@ -205,7 +205,7 @@ def test_bad_comfort_band_names_file_and_column(tmp_path):
 
 
 def test_rtp_days_outside_the_price_file_are_named(inputs):
-    from lbcx.programs import RTP
+    from lbcx.inputs.programs import RTP
 
     times = pd.date_range("2021-08-03", periods=288, freq="5min")
     with pytest.raises(DataError, match=r"real_time_price.csv: no price for 288 selected steps \(first 2021-08-03"):

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 import torch
 
-from lbcx.app import compose_config, run
+from lbcx.app import run
+from lbcx.config import compose_config
 from lbcx.controllers.constant import Constant
 from lbcx.controllers.dpc import DPC, rollout, to_batch
 from lbcx.learning.features import Features
@@ -51,10 +52,10 @@ def test_torch_rollout_is_the_simulator(short_tou, building):
 def test_randomized_training_rolls_each_day_through_its_own_drawn_building(short_tou, building):
     """Domain randomisation: the ensemble of [days, 5] coefficients steps each day exactly as that
     day's own perturbed building does in the numpy simulator, from the randomised start; draws are
-    lbcx.plant.draw's, so a zero spread gives the model back."""
+    lbcx.plants.rom.draw's, so a zero spread gives the model back."""
     import dataclasses
 
-    from lbcx.plant import draw
+    from lbcx.plants.rom import draw
 
     d = DPC(building, "tou", 3, hidden=[8], trainer={"dtype": "float64", "randomize_dynamics": 0.1,
                                                       "randomize_gains": 0.2, "randomize_T0_k": 1.0},
@@ -86,7 +87,8 @@ def test_robust_preset_trains_on_drawn_buildings_and_the_default_does_not():
     """trainer=dpc_robust: the spreads, start spread and epochs chosen on the validation week
     (docs/decisions.md); the default DPC trainer stays the paper's (no randomisation, 100 epochs); the
     preset on another controller is refused, naming the trainer it takes."""
-    from lbcx.app import ConfigError, build, compose_config
+    from lbcx.config import ConfigError, compose_config
+    from lbcx.experiment.assembly import build
 
     robust = build(compose_config(["controller=dpc", "trainer=dpc_robust"])).controller().cfg
     assert (robust["randomize_dynamics"], robust["randomize_gains"], robust["randomize_T0_k"],

@@ -8,7 +8,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from lbcx.controllers.constant import Constant
-from lbcx.envs import ENV_ID, SmallOfficeEnv, SmallOfficeVecEnv
+from lbcx.envs import SmallOfficeEnv, SmallOfficeVecEnv
+from lbcx.experiment.environments import ENV_ID
 from lbcx.loop.simulate import simulate
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from lbcx.data.fetch import REGISTRY, DataError, fetch
+from lbcx.inputs.fetch import REGISTRY, DataError, fetch
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -5,13 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lbcx.app import build, compose_config
+from lbcx.config import compose_config
 from lbcx.controllers.mpc import MPC
-from lbcx.data import select_days
-from lbcx.forecast import Noisy, Perfect, Persistence
+from lbcx.experiment.assembly import build
+from lbcx.inputs import select_days
+from lbcx.inputs.forecast import Noisy, Perfect, Persistence
+from lbcx.inputs.programs import TOU
+from lbcx.inputs.scenario import make_scenario
 from lbcx.loop.simulate import simulate
-from lbcx.programs import TOU
-from lbcx.scenario import make_scenario
 
 
 def _obs(sc, building, t, K):

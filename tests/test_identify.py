@@ -7,13 +7,13 @@ import pandas as pd
 import pytest
 
 from lbcx.controllers.constant import Constant
-from lbcx.data.fetch import DataError, load_model
 from lbcx.identify import identify, load_trajectories
 from lbcx.identify.data import from_frame
 from lbcx.identify.fit import coefficients
 from lbcx.identify.model_file import save_model
+from lbcx.inputs.fetch import DataError, load_model
 from lbcx.loop.simulate import simulate
-from lbcx.plant import Perturbed
+from lbcx.plants.rom import Perturbed
 
 
 class RandomFlows(Constant):
@@ -50,8 +50,9 @@ def test_a_wrong_neighbour_cannot_be_fitted_away(short_tou, building):
 
 
 def test_model_file_round_trips_and_runs_in_place_of_the_published_model(short_tou, building, tmp_path):
-    from lbcx.app import build, compose_config
     from lbcx.building.physics import Building
+    from lbcx.config import compose_config
+    from lbcx.experiment.assembly import build
 
     plant = Perturbed(dynamics=0.2, gains=0.3, seed=3).building(building)
     path = save_model(tmp_path / "m.yaml", plant, {"source": "test", "stderr": {"A": np.zeros(5)}})
@@ -62,7 +63,7 @@ def test_model_file_round_trips_and_runs_in_place_of_the_published_model(short_t
     np.testing.assert_array_equal(coefficients(exp.building), coefficients(plant))
     assert exp.building.C == building.C and exp.building.u_min == building.u_min
     with pytest.raises(ValueError, match=r"building\.model=.*nope\.yaml: file not found"):
-        from lbcx.app import validate
+        from lbcx.config import validate
 
         validate(compose_config([f"building.model={tmp_path}/nope.yaml"]))
 
@@ -132,7 +133,8 @@ SHORT = ["days.train.limit=2", "days.val.limit=1", "days.test.limit=1", "days.st
 def test_identified_model_is_what_controllers_get_and_opt_keeps_the_plant():
     """model=identified: RBC runs the plant's first training days, the model is fitted from them (exact here:
     noise-free data of the nominal plant), controllers plan on it, OPT on the plant."""
-    from lbcx.app import build, compose_config
+    from lbcx.config import compose_config
+    from lbcx.experiment.assembly import build
 
     exp = build(compose_config(["model=identified", "model.days=2", *SHORT]))
     assert exp.identified is not None and exp.identified.train_days == ("2020-07-01", "2020-07-02")
@@ -154,7 +156,8 @@ def test_a_run_on_the_identified_model_logs_it(tmp_path, monkeypatch):
     from omegaconf import OmegaConf
 
     from lbcx import tracking
-    from lbcx.app import compose_config, run
+    from lbcx.app import run
+    from lbcx.config import compose_config
 
     monkeypatch.chdir(tmp_path)
     uri = f"sqlite:///{tmp_path}/mlflow.db"
@@ -174,7 +177,8 @@ def test_a_run_with_noisy_sensors_logs_their_readings_and_a_fit_reads_them(tmp_p
     true temperatures, and identifying from the run reads the readings, as a building's data would be."""
     import mlflow
 
-    from lbcx.app import compose_config, run
+    from lbcx.app import run
+    from lbcx.config import compose_config
 
     monkeypatch.chdir(tmp_path)
     uri = f"sqlite:///{tmp_path}/mlflow.db"
@@ -246,7 +250,8 @@ def test_an_adaptive_run_logs_its_refits(tmp_path, monkeypatch):
     the first two of three test days, from noise-free data, and the run logs it."""
     import mlflow
 
-    from lbcx.app import compose_config, run
+    from lbcx.app import run
+    from lbcx.config import compose_config
 
     monkeypatch.chdir(tmp_path)
     uri = f"sqlite:///{tmp_path}/mlflow.db"

@@ -7,17 +7,18 @@ import mlflow
 import numpy as np
 import pytest
 
-from lbcx.app import compose_config, run
+from lbcx.app import run
 from lbcx.building import physics as phy
+from lbcx.config import compose_config
 from lbcx.controllers.mpc import MPC
 from lbcx.controllers.mpcc import MPCC
 from lbcx.controllers.opt import OPT
 from lbcx.controllers.rbc import RBC
 from lbcx.controllers.receding import RecedingHorizon
-from lbcx.data import select_days
+from lbcx.inputs import select_days
+from lbcx.inputs.programs import PC, TOU
+from lbcx.inputs.scenario import make_scenario
 from lbcx.loop.simulate import simulate
-from lbcx.programs import PC, TOU
-from lbcx.scenario import make_scenario
 from lbcx.solvers.convex import build_convex_problem, solve_convex, sparse_values
 from lbcx.solvers.horizon import Plan, window
 
@@ -373,7 +374,7 @@ def test_compiled_mpc_plans_exactly_as_casadis_virtual_machine(short_tou, buildi
 def test_mpc_on_a_new_model_plans_on_it_without_compiling(short_tou, building, monkeypatch):
     """with_model (an adaptive refit) plans on the new model as an MPC built on it does, on CasADi's VM:
     a refit every night must not cost a C compile per horizon."""
-    from lbcx.plant import Perturbed
+    from lbcx.plants.rom import Perturbed
     from lbcx.solvers import nlp
 
     other = Perturbed(dynamics=0.1, gains=0.2, seed=1).building(building)

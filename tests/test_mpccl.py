@@ -7,13 +7,14 @@ import numpy as np
 import pytest
 import torch
 
-from lbcx.app import compose_config, run
+from lbcx.app import run
+from lbcx.config import compose_config
 from lbcx.controllers.mpcc import MPCC
 from lbcx.controllers.mpccl import MPCCL, horizons, terminal_window
-from lbcx.data import select_days
+from lbcx.inputs import select_days
+from lbcx.inputs.programs import TOU
+from lbcx.inputs.scenario import make_scenario
 from lbcx.loop.simulate import simulate
-from lbcx.programs import TOU
-from lbcx.scenario import make_scenario
 
 
 @pytest.fixture(scope="module")

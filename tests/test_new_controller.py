@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lbcx.building.physics import Building
-from lbcx.scenario import Observation, Scenario
+from lbcx.inputs.scenario import Observation, Scenario
 
 
 @dataclass

@@ -6,8 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from lbcx.app import ConfigError, build, compose_config
-from lbcx.plant import MAX_DECAY, Nominal, Perturbed
+from lbcx.config import ConfigError, compose_config
+from lbcx.experiment.assembly import build
+from lbcx.plants.rom import MAX_DECAY, Nominal, Perturbed
 
 BASE = ["program=tou", "days.test.limit=2", "days.start_step=120", "days.n_steps=48", "progress=false"]
 
@@ -47,7 +48,7 @@ def test_the_simulator_runs_the_plant_and_only_opt_plans_on_it():
 
 
 def test_sensors_are_seeded_per_day_and_step_with_the_configured_spread(building):
-    from lbcx.plant import EXACT, Sensors
+    from lbcx.plants.rom import EXACT, Sensors
 
     days = tuple(pd.Timestamp("2020-08-01") + pd.Timedelta(days=d) for d in range(40))
     T = np.full((40, 5), 24.0)
@@ -69,11 +70,13 @@ def test_noisy_sensors_change_what_controllers_read_not_what_the_plant_does():
     exact = build(compose_config([*BASE, "controller=mpc"]))
     noisy = build(compose_config([*BASE, "controller=mpc", "plant=perturbed", "plant.dynamics=0", "plant.gains=0",
                                   "plant.sensor_k=0.5"]))
-    assert noisy.simulated == exact.building and noisy.scenario("train").sensors.temp_k == 0.0
+    assert noisy.simulated == exact.building and exact.test_plant().sensors.temp_k == 0.0
     test = noisy.scenario("test")
-    x0 = exact.building.state_from_temps(test.T0)
-    obs = test.observe(noisy.simulated, 5, x0, np.zeros((2, 6)), 3)
-    assert 0 < np.abs(obs.T - test.T0).max() < 3.0
+    plant = noisy.test_plant()
+    plant.reset(test)
+    reading = plant.read(5)
+    obs = test.observation(5, reading.T, reading.x, np.zeros((2, 6)), 3)
+    assert 0 < np.abs(obs.T - test.T0).max() < 3.0 and np.array_equal(plant.temps(), test.T0)
     assert np.allclose(obs.x, exact.building.state_from_temps(obs.T))  # state and temperatures read alike
     # A controller that ignores what it reads costs the same: the plant steps on the true state.
     _, blind_exact = evaluate(exact, Constant(exact.building), exact.scenario("test"))

@@ -6,9 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from lbcx.data import select_days
-from lbcx.programs import PC, RTP, TOU
-from lbcx.scenario import make_scenario
+from lbcx.inputs import select_days
+from lbcx.inputs.programs import PC, RTP, TOU
+from lbcx.inputs.scenario import make_scenario
 
 DAY = pd.date_range("2020-08-03", periods=288, freq="5min")
 

@@ -132,7 +132,8 @@ def test_rlc_env_runners_spread_over_the_nodes_of_a_cluster(tmp_path):
     test cluster): its two env runners sample on different nodes, and the same PPO iteration runs there."""
     from ray.cluster_utils import Cluster
 
-    from lbcx.app import build, compose_config
+    from lbcx.config import compose_config
+    from lbcx.experiment.assembly import build
 
     cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False})
     try:

@@ -11,9 +11,9 @@ import mlflow
 import pandas as pd
 import pytest
 
-from lbcx.cli import robustness
 from lbcx.cli.reports import figures, missing_runs, report, results, table_wall_time, tables
-from lbcx.cli.runs import kind_of, load_condition_runs, load_runs
+from lbcx.reports import robustness
+from lbcx.reports.runs import kind_of, load_condition_runs, load_runs
 from lbcx.tracking.plots import palette
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -604,7 +604,7 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
     on one and 6% on the other, so 4% pooled over the building-days, with the t interval over the two
     buildings; DPC trained with domain randomisation and DPC on an identified model are cells of their own;
     runs with noisy sensors a condition of their own, and published pages say where they came from."""
-    from lbcx.cli.stats import seed_interval
+    from lbcx.reports.stats import seed_interval
 
     monkeypatch.chdir(tmp_path)
     store = f"sqlite:///{tmp_path}/mlflow.db"

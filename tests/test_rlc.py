@@ -6,7 +6,8 @@ import mlflow
 import pytest
 from hydra.errors import ConfigCompositionException
 
-from lbcx.app import compose_config, run
+from lbcx.app import run
+from lbcx.config import compose_config
 
 TINY = ["controller=rlc", "lookahead=3", "days.train.limit=2", "days.val.limit=1", "days.test.limit=1",
         "days.start_step=120", "days.n_steps=24", "controller.hidden=[16]", "trainer.train_batch_size=96",
@@ -53,7 +54,7 @@ def test_policy_decides_every_action_repeat_steps_and_holds_between(short_tou):
     import numpy as np
     import torch
 
-    from lbcx.app import build
+    from lbcx.experiment.assembly import build
     from lbcx.loop.simulate import simulate
 
     exp = build(compose_config([*TINY, "trainer.action_repeat=5"]))
@@ -104,8 +105,8 @@ def test_initial_log_std_reaches_the_learner_and_the_samplers(free: bool):
     import numpy as np
     import torch
 
-    from lbcx.app import build
     from lbcx.controllers.rlc import _set_initial_log_std
+    from lbcx.experiment.assembly import build
 
     exp = build(compose_config([*TINY, "trainer.iterations=1", f"trainer.free_log_std={str(free).lower()}"]))
     rlc = exp.controller()
@@ -155,8 +156,8 @@ def test_env_runners_step_their_days_as_one_batch(short_tou, building):
 def test_learning_rate_takes_a_schedule_and_refuses_a_bad_one():
     """trainer.lr: a number, or RLlib's [[env_steps, lr], ...] from step 0 (annealing); bad ones name the key
     when the controller is built, before Ray starts; the schedule reaches the PPO config as given."""
-    from lbcx.app import build
     from lbcx.controllers.rlc import lr_setting
+    from lbcx.experiment.assembly import build
 
     assert lr_setting(3e-4) == 3e-4
     assert lr_setting([[0, 3e-4], [1e6, 3e-5]]) == [[0, 3e-4], [1000000, 3e-5]]
@@ -172,7 +173,7 @@ def test_learning_rate_takes_a_schedule_and_refuses_a_bad_one():
 def test_ppo_stabilisers_reach_the_config_and_a_bad_clip_is_refused():
     """trainer.grad_clip / use_kl_loss / free_log_std reach PPO as set (default: clip 0.5, KL penalty, one
     learned log std; null / false give RLlib's own defaults back); a bad clip names its key."""
-    from lbcx.app import build
+    from lbcx.experiment.assembly import build
 
     def ppo(*overrides: str):
         exp = build(compose_config([*TINY, *overrides]))
@@ -192,7 +193,7 @@ def test_ppo_stabilisers_reach_the_config_and_a_bad_clip_is_refused():
 def test_plateau_stop_waits_for_its_share_of_the_budget():
     """A validation plateau ends training only once trainer.plateau_after of the budget is used (PPO's
     validation cost can dip early and rise before it falls for good); a share outside [0, 1] is refused."""
-    from lbcx.app import build
+    from lbcx.experiment.assembly import build
 
     def rlc(*overrides: str):
         over = [*TINY, "trainer.env_steps=1000", "trainer.plateau_checks=2", *overrides]

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from lbcx.cli.stats import fmt, paired_interval, seed_interval, wins
+from lbcx.reports.stats import fmt, paired_interval, seed_interval, wins
 
 
 def test_seed_interval_is_students_t():

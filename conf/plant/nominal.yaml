@@ -1,3 +1,3 @@
 # The simulated building is the model the controllers plan and train with.
-_target_: lbcx.plant.Nominal
+_target_: lbcx.plants.rom.Nominal
 name: nominal

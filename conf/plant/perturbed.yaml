@@ -3,7 +3,7 @@
 # the heat gains by `gains`, drawn once from `seed`.  Controllers keep the nominal model; OPT, the
 # baseline, plans on this plant, so rel_error_vs_opt counts what the mismatch costs.  sensor_k > 0:
 # the controllers read the zone temperatures off by N(0, sensor_k^2) K on the test days.
-_target_: lbcx.plant.Perturbed
+_target_: lbcx.plants.rom.Perturbed
 name: perturbed
 dynamics: 0.05
 gains: 0.1

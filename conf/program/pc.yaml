@@ -1,6 +1,6 @@
 # Power-constrained: flat price, power limit (kW) lower during the DR event,
 # penalty nu * (P - limit)_+^2 per step.
-_target_: lbcx.programs.PC
+_target_: lbcx.inputs.programs.PC
 name: pc
 price: 1.0
 limit_event: 15.0

@@ -54,7 +54,7 @@ class Building:
     Stored as tuples of Python floats: they multiply numpy arrays, torch
     tensors and casadi symbols alike without dtype surprises, and keep the
     dataclass hashable so solvers can be cached per building.  A training
-    ensemble (:func:`lbcx.plant.draw`) holds ``A`` and the rows of ``B`` as
+    ensemble (:func:`lbcx.plants.rom.draw`) holds ``A`` and the rows of ``B`` as
     ``[n, 5]`` tensors instead, one building per day of a batch: the same
     functions then step ``n`` different buildings at once.
     """
@@ -239,17 +239,25 @@ class Stage:
 
 def cost_terms(b: Building, x: Any, u: Any, w: Any, stage: Stage, ops: Ops = NUMPY,
                p_total: Any = None, T: Any = None) -> dict[str, Any]:
-    """Stage cost of step t and its parts (paper eq. 3-4 and the PC penalty).
+    """Stage cost of step t and its parts (paper eq. 3-4 and the PC penalty), from the model's state.
 
     ``x`` is the state at the start of the step (the comfort term charges
     ``T(t)``, as in eq. 3 and the loss of eq. 11); ``u`` the applied action.
     ``p_total`` lets the convex twin pass its own power; by default the exact power is used.  ``T``: the
-    zone temperatures of ``x`` when the caller has them.
+    zone temperatures of ``x`` when the caller has them.  The charge itself is :func:`charged`.
     """
     if p_total is None:
         p_total = power(b, u, w, ops)[2]
-    energy = stage.price * p_total * b.dt_h
     T = temps(b, x, ops) if T is None else T
+    return charged(b.dt_h, T, p_total, stage, ops)
+
+
+def charged(dt_h: float, T: Any, p_total: Any, stage: Stage, ops: Ops = NUMPY) -> dict[str, Any]:
+    """What a step costs: energy at the stage's price for ``p_total`` kW over ``dt_h`` hours, the comfort
+    penalty on the zone temperatures ``T`` outside the band, the PC penalty on power above the limit, and
+    their sum (``cost``).  Written once for every model and plant (the closed loop charges a plant's
+    metered power with it)."""
+    energy = stage.price * p_total * dt_h
     lo, hi = stage.lo, stage.hi
     if not isinstance(lo, (int, float)):
         lo, hi = ops.expand(lo), ops.expand(hi)  # one band value per batch entry: broadcast over zones
@@ -271,13 +279,14 @@ def stage_cost(b: Building, x: Any, u: Any, w: Any, stage: Stage, ops: Ops = NUM
 
 def plant_step(b: Building, x: Any, u: Any, w: Any, stage: Stage, ops: Ops = NUMPY,
                T: Any = None) -> tuple[Any, dict[str, Any]]:
-    """Apply ``u`` to the exact plant for one step: the next state, and the step's power and cost terms.
+    """Apply ``u`` to the model for one step: the next state, and the step's power and cost terms.
 
-    The one closed-loop step of the simulator, the Gymnasium environment and the
+    The one step of every rollout on a model: the Gymnasium environment and the
     learners' differentiable rollouts (numpy or torch, batched over days on the
-    first axis).  The terms are :func:`cost_terms`' plus ``p_chiller``,
-    ``p_fan`` and ``p_total`` (kW).  The zone temperatures are computed once (or
-    taken from ``T``) for the dynamics and the comfort cost alike.
+    first axis); the ROM plant (:class:`lbcx.plants.rom.RomPlant`) steps the same
+    :func:`step` and :func:`power`, and the closed loop charges them with :func:`charged`.
+    The terms are :func:`cost_terms`' plus ``p_chiller``, ``p_fan`` and ``p_total`` (kW).  The zone
+    temperatures are computed once (or taken from ``T``) for the dynamics and the comfort cost alike.
     """
     T = temps(b, x, ops) if T is None else T
     p_ch, p_fan, p_tot = power(b, u, w, ops)

@@ -69,16 +69,17 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from lbcx.app import build, compose_config
-from lbcx.cli.paper import TRAIN_S, paper_test_s
-from lbcx.cli.stats import fmt, seed_interval
+from lbcx.config import compose_config
 from lbcx.controllers.constant import Constant
 from lbcx.controllers.mpc import MPC
 from lbcx.controllers.mpcc import MPCC
 from lbcx.controllers.opt import OPT
+from lbcx.experiment.assembly import build
 from lbcx.learning.trainers import MPCCLTrainer
 from lbcx.learning.training import score
 from lbcx.loop.simulate import simulate
+from lbcx.reports.paper import TRAIN_S, paper_test_s
+from lbcx.reports.stats import fmt, seed_interval
 from lbcx.resources import memory
 from lbcx.solvers.nlp import build_day_problem
 
@@ -551,7 +552,7 @@ def bench_identify(levels: Sequence[str] = ("mismatch_mid", "mismatch_high"), pl
     ``sensor_k``): per building, level, training days and method, the 24-hour open-loop RMSE per zone
     on the validation week against the true temperatures (target <= 0.1 K), beside the nominal model's,
     and the seconds the fit took."""
-    from lbcx.app import operate
+    from lbcx.experiment.assembly import operate
     from lbcx.identify import identify, open_loop_rmse
     from lbcx.identify.data import Trajectories
 

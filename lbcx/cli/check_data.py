@@ -12,10 +12,11 @@ import sys
 
 import numpy as np
 
-from lbcx.app import build, compose_config
+from lbcx.config import compose_config
 from lbcx.controllers.constant import Constant
+from lbcx.experiment.assembly import build
+from lbcx.inputs.scenario import make_scenario
 from lbcx.loop.simulate import simulate
-from lbcx.scenario import make_scenario
 
 
 def main(overrides: list[str]) -> str:

@@ -23,9 +23,9 @@ import numpy as np
 import pandas as pd
 
 from lbcx.building.physics import Building
-from lbcx.data.fetch import fetch, load_model
 from lbcx.identify import identify, load_trajectories, open_loop_rmse, save_model
 from lbcx.identify.fit import METHODS, coefficients, simulate
+from lbcx.inputs.fetch import fetch, load_model
 
 COEF_NAMES = ("A", "B_outdoor", "B_supply", "B_neighbour", "B_solar")
 

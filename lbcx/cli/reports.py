@@ -31,7 +31,7 @@ tables show none), and writes to ``--out``:
   the best controller (Figures 9-11);
 * ``fig12_pc_daily_cost.png``: PC daily cost of OPT, RBC and each kind's best lookahead per
   test day, with the day's mean outdoor temperature in a panel below (Figure 12);
-* the robustness section (:mod:`lbcx.cli.robustness`), from the runs under a condition other than
+* the robustness section (:mod:`lbcx.reports.robustness`), from the runs under a condition other than
   perfect information;
 * ``index.md``: every table and figure with a line of context, the list of
   expected runs that are missing (named, never dropped silently), and the runs
@@ -50,10 +50,10 @@ import mlflow
 import numpy as np
 import pandas as pd
 
-from lbcx.cli import robustness
-from lbcx.cli.compare import cell_label, daily_costs, find_cell, paper_claims, table_comparisons, table_wins
-from lbcx.cli.paper import TEST_S, TRAIN_S
-from lbcx.cli.runs import artifact, check_store, load_condition_runs, load_runs, markdown, metric, table_rel_error
+from lbcx.reports import robustness
+from lbcx.reports.compare import cell_label, daily_costs, find_cell, paper_claims, table_comparisons, table_wins
+from lbcx.reports.paper import TEST_S, TRAIN_S
+from lbcx.reports.runs import artifact, check_store, load_condition_runs, load_runs, markdown, metric, table_rel_error
 from lbcx.tracking.plots import (
     K_FREE,
     PROGRAMS,
@@ -77,7 +77,7 @@ def paper_grid() -> dict[str, list[int]]:
     """The paper's grid, controller -> lookaheads, as ``conf/experiment/paper.yaml`` defines it."""
     from omegaconf import OmegaConf
 
-    from lbcx.app import CONF_DIR
+    from lbcx.config import CONF_DIR
 
     return {str(k): [int(x) for x in v] for k, v in OmegaConf.load(CONF_DIR / "experiment" / "paper.yaml").grid.items()}
 

@@ -13,8 +13,9 @@ from pathlib import Path
 
 import yaml
 
-from lbcx.app import build, compose_config
+from lbcx.config import compose_config
 from lbcx.controllers.rbc import grid_search
+from lbcx.experiment.assembly import build
 
 
 def main(argv: list[str] | None = None) -> dict:

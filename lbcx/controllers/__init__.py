@@ -1,1 +1,1 @@
-"""Controllers, one per file, each behind the interface of :class:`lbcx.scenario.Controller`."""
+"""Controllers, one per file, each behind the interface of :class:`lbcx.inputs.scenario.Controller`."""

@@ -35,11 +35,11 @@ from lbcx.building import physics as phy
 from lbcx.building.backends import get_ops
 from lbcx.building.physics import Building
 from lbcx.controllers.policy import PolicyLearner
+from lbcx.inputs.scenario import Observation, Scenario
 from lbcx.learning import training
 from lbcx.learning.features import Features
 from lbcx.learning.trainers import DPCTrainer
-from lbcx.plant import draw
-from lbcx.scenario import Observation, Scenario
+from lbcx.plants.rom import draw
 
 log = logging.getLogger(__name__)
 TORCH = get_ops("torch")

@@ -38,7 +38,7 @@ import numpy as np
 
 from lbcx.building.physics import Building, Weights
 from lbcx.controllers.receding import RecedingHorizon
-from lbcx.scenario import Scenario
+from lbcx.inputs.scenario import Scenario
 from lbcx.solvers.horizon import Plan, Window
 from lbcx.solvers.nlp import (
     MPC_IPOPT,

@@ -24,7 +24,7 @@ from typing import Any
 
 from lbcx.building.physics import Weights
 from lbcx.controllers.receding import RecedingHorizon
-from lbcx.scenario import Scenario
+from lbcx.inputs.scenario import Scenario
 from lbcx.solvers.convex import ConvexProblem, build_convex_problem, solve_convex
 from lbcx.solvers.horizon import Plan, Window
 

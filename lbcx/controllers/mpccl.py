@@ -43,9 +43,9 @@ from lbcx.building import physics as phy
 from lbcx.building.backends import get_ops
 from lbcx.building.physics import N_ZONES
 from lbcx.controllers.mpcc import MPCC
+from lbcx.inputs.scenario import Scenario
 from lbcx.learning import training
 from lbcx.learning.trainers import MPCCLTrainer
-from lbcx.scenario import Scenario
 from lbcx.solvers.convex import build_convex_problem, solve_convex, sparse_values
 from lbcx.solvers.horizon import Plan, Window, padded, window
 

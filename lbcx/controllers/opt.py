@@ -21,7 +21,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from lbcx.building.physics import Building
-from lbcx.scenario import Observation, Scenario
+from lbcx.inputs.scenario import Observation, Scenario
 from lbcx.solvers.nlp import DayProblem, build_day_problem, initial_guess, rollout_states
 
 
@@ -29,7 +29,7 @@ from lbcx.solvers.nlp import DayProblem, build_day_problem, initial_guess, rollo
 class OPT:
     """Open-loop optimal control with CasADi + IPOPT, one solve per day."""
 
-    #: The clairvoyant baseline: built on the simulated plant (``lbcx.plant``), not the controllers' model.
+    #: The clairvoyant baseline: built on the simulated plant (``lbcx.plants.rom``), not the controllers' model.
     oracle: ClassVar[bool] = True
 
     building: Building

@@ -21,9 +21,9 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from lbcx.building.physics import N_ZONES, Building
+from lbcx.inputs.programs import _minutes
+from lbcx.inputs.scenario import Observation, Scenario
 from lbcx.learning.trainers import RBCGridTrainer
-from lbcx.programs import _minutes
-from lbcx.scenario import Observation, Scenario
 
 
 def setpoint_profile(setpoints: Sequence[Sequence[Any]], times: pd.DatetimeIndex) -> np.ndarray:

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from lbcx.building.physics import N_ACTIONS, N_ZONES, Building, Weights
-from lbcx.scenario import Observation, Scenario
+from lbcx.inputs.scenario import Observation, Scenario
 from lbcx.solvers.horizon import Plan, Window, padded, window
 
 

@@ -19,8 +19,8 @@ import numpy as np
 import pandas as pd
 
 from lbcx.building.physics import ACTION_NAMES, Building
-from lbcx.data.fetch import DataError
-from lbcx.scenario import Observation, Scenario
+from lbcx.inputs.fetch import DataError
+from lbcx.inputs.scenario import Observation, Scenario
 
 log = logging.getLogger(__name__)
 

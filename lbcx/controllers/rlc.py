@@ -42,10 +42,10 @@ from tqdm.auto import tqdm
 
 from lbcx.building.physics import N_ACTIONS
 from lbcx.controllers.policy import PolicyLearner
-from lbcx.envs.building import unit_to_box
+from lbcx.inputs.scenario import Observation, Scenario
+from lbcx.learning.features import unit_to_box
 from lbcx.learning.trainers import PPOTrainer
 from lbcx.learning.training import artifact_path, budget_share, curve_summary, metrics, plateaued, score
-from lbcx.scenario import Observation, Scenario
 
 log = logging.getLogger(__name__)
 

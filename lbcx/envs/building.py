@@ -27,36 +27,14 @@ import numpy as np
 
 from lbcx.building import physics as phy
 from lbcx.building.physics import N_ACTIONS, Building
-from lbcx.learning.features import Features
-from lbcx.scenario import Scenario
-
-
-def unit_to_box(building: Building, a: np.ndarray) -> np.ndarray:
-    """Actions in ``[-1, 1]^6`` (clipped first) to the action box ``[lb, ub]``."""
-    a = np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
-    return building.lb + 0.5 * (a + 1.0) * (building.ub - building.lb)
-
-
-def box_to_unit(building: Building, u: np.ndarray) -> np.ndarray:
-    """The inverse of :func:`unit_to_box` (for replaying schedules), float32."""
-    return (2.0 * (np.asarray(u, dtype=float) - building.lb) / (building.ub - building.lb) - 1.0).astype(np.float32)
+from lbcx.inputs.scenario import Scenario
+from lbcx.learning.features import Features, box_to_unit, unit_to_box
 
 
 def _spaces(features: Features) -> tuple[gym.spaces.Box, gym.spaces.Box]:
     # Features are scaled to O(1) (lbcx.learning.features.FeatureScales); the bound only guards against nonsense.
     return (gym.spaces.Box(-100.0, 100.0, (features.size,), np.float32),
             gym.spaces.Box(-1.0, 1.0, (N_ACTIONS,), np.float32))
-
-
-def _resolve(program: str, lookahead: int, split: str, overrides: tuple[str, ...],
-             scenario: Scenario | None, building: Building | None) -> tuple[Scenario, Building]:
-    """The given scenario and building, or those of lbcx's config for ``program`` and ``split``."""
-    if scenario is not None and building is not None:
-        return scenario, building
-    from lbcx.app import build, compose_config
-
-    exp = build(compose_config([f"program={program}", f"lookahead={lookahead}", "progress=false", *overrides]))
-    return exp.scenario(split), exp.building
 
 
 class DayBatch:
@@ -119,10 +97,7 @@ class SmallOfficeEnv(gym.Env):
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
 
-    def __init__(self, program: str = "tou", lookahead: int = 3, split: str = "train",
-                 overrides: tuple[str, ...] = (), scenario: Scenario | None = None,
-                 building: Building | None = None):
-        scenario, building = _resolve(program, lookahead, split, overrides, scenario, building)
+    def __init__(self, scenario: Scenario, building: Building, lookahead: int = 3):
         self.batch = DayBatch(scenario, building, lookahead)
         self.scenario, self.building, self.lookahead = scenario, building, self.batch.lookahead
         self.features = self.batch.features
@@ -164,15 +139,13 @@ class SmallOfficeVecEnv(gym.vector.VectorEnv):
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 8, program: str = "tou", lookahead: int = 3, split: str = "train",
-                 overrides: tuple[str, ...] = (), scenario: Scenario | None = None,
-                 building: Building | None = None, reward_scale: float = 1.0, action_repeat: int = 1):
+    def __init__(self, num_envs: int, scenario: Scenario, building: Building, lookahead: int = 3,
+                 reward_scale: float = 1.0, action_repeat: int = 1):
         if int(num_envs) < 1:
             raise ValueError(f"num_envs={num_envs}: must be >= 1")
         if int(action_repeat) < 1:
             raise ValueError(f"action_repeat={action_repeat}: must be >= 1 (plant steps an action is held)")
         self.action_repeat = int(action_repeat)
-        scenario, building = _resolve(program, lookahead, split, overrides, scenario, building)
         self.batch = DayBatch(scenario, building, lookahead)
         self.scenario, self.building, self.features = scenario, building, self.batch.features
         self.num_envs, self.reward_scale = int(num_envs), float(reward_scale)

@@ -21,8 +21,8 @@ import numpy as np
 import pandas as pd
 
 from lbcx.building.physics import ACTION_NAMES, EXO_NAMES, N_ZONES
-from lbcx.data.fetch import DataError
-from lbcx.data.series import EXO_RANGES
+from lbcx.inputs.fetch import DataError
+from lbcx.inputs.series import EXO_RANGES
 
 TEMP_NAMES = tuple(f"T_{z + 1}" for z in range(N_ZONES))
 #: What noisy sensors read of the zone temperatures, logged beside the true ones: a fit uses these if present.

@@ -1,10 +1,10 @@
 """The identified model as a file a person can read and edit: YAML, the keys of ``models.p``.
 
 ``A``, ``B`` (4 rows x 5 zones), ``C``, ``mean_output``, ``u_neighbor``, ``hvac_parameters``
-(1/COP, k1, k2) and ``delta_t`` (h) are what :func:`lbcx.data.fetch.load_model` reads, from this
+(1/COP, k1, k2) and ``delta_t`` (h) are what :func:`lbcx.inputs.fetch.load_model` reads, from this
 file as from the published pickle; ``identified`` says where the numbers came from (the data,
 the method, the standard errors and the fit's RMSE per zone) and is not read back.  Reading is
-:func:`lbcx.data.fetch.load_model`'s, beside the published pickle's.
+:func:`lbcx.inputs.fetch.load_model`'s, beside the published pickle's.
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@
 
 Each source's ``model(nominal, plant, operate)`` gives the controllers' model and, when it was
 identified, its :class:`~lbcx.identify.fit.Fit`; ``operate(operator, days)`` is
-:func:`lbcx.app.operate` (the app owns the controllers and the closed loop) and gives the
+:func:`lbcx.experiment.assembly.operate` (the experiment owns the controllers and the closed loop) and gives the
 trajectories of the building's operation.  Its ``test(controller, scenario, run, sensed)`` runs the
 test days (``run(controller, scenario)`` is the app's closed loop, ``sensed(rollout)`` that rollout's
 trajectories as the sensors read them) and gives the rollout and the fits made on the way.
@@ -34,8 +34,8 @@ from tqdm.auto import tqdm
 from lbcx.building.physics import Building
 from lbcx.identify.data import Trajectories
 from lbcx.identify.fit import METHODS, Fit, identify
+from lbcx.inputs.scenario import Scenario
 from lbcx.loop.simulate import Rollout, concat
-from lbcx.scenario import Scenario
 
 #: ``operate(operator, days)``: the trajectories of the building under that controller on its first days.
 Operate = Callable[[str, int | None], Trajectories]

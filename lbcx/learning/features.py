@@ -1,4 +1,4 @@
-"""The policy input of the learned controllers (paper eq. 14), shared by DPC and RLC.
+"""The policy input of the learned controllers (paper eq. 14), shared by DPC and RLC, and their action scale.
 
 ``[x, T, K-step T_oa and solar forecasts, hour one-hot (24), sin/cos of the time
 of day, K-step DAP (RTP) or power limit (PC)]``, each block scaled by the
@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from lbcx.building.physics import N_ZONES
-from lbcx.scenario import Observation, Scenario
+from lbcx.building.physics import N_ZONES, Building
+from lbcx.inputs.scenario import Observation, Scenario
 
 #: Which program-specific forecast block a program adds.
 PROGRAM_BLOCK = {"tou": None, "rtp": "price", "pc": "limit"}
@@ -102,3 +102,15 @@ def _pad(a: np.ndarray, K: int) -> np.ndarray:
     if n >= K:
         return a[:, :K]
     return np.concatenate([a, np.repeat(a[:, -1:], K - n, axis=1)], axis=1)
+
+
+# The policies' action scale: a Gaussian head's [-1, 1]^6 and the building's action box.
+def unit_to_box(building: Building, a: np.ndarray) -> np.ndarray:
+    """Actions in ``[-1, 1]^6`` (clipped first) to the action box ``[lb, ub]``."""
+    a = np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
+    return building.lb + 0.5 * (a + 1.0) * (building.ub - building.lb)
+
+
+def box_to_unit(building: Building, u: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`unit_to_box` (for replaying schedules), float32."""
+    return (2.0 * (np.asarray(u, dtype=float) - building.lb) / (building.ub - building.lb) - 1.0).astype(np.float32)

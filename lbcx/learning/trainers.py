@@ -49,7 +49,7 @@ class DPCTrainer:
     #: Domain randomisation (all 0, the default: train on the model alone).  Each training day runs on
     #: its own building drawn around the model, its decays and couplings off by a relative
     #: ``randomize_dynamics`` and its heat-gain coupling by ``randomize_gains`` (standard deviations,
-    #: as a perturbed plant's: lbcx.plant.draw), from the model's initial zone temperatures plus
+    #: as a perturbed plant's: lbcx.plants.rom.draw), from the model's initial zone temperatures plus
     #: N(0, randomize_T0_k^2) K; the validation days run on one fixed draw of the same ensemble.
     randomize_dynamics: float = 0.0
     randomize_gains: float = 0.0

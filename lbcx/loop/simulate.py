@@ -1,8 +1,11 @@
 """The closed loop: one engine for every controller, vectorised over days.
 
-At each step the controller gets an observation, its action is clipped to
-the box, the stage cost is charged and the exact bilinear plant steps.
-Everything is recorded in a :class:`Rollout`.
+At each step the plant's sensors are read, the controller gets its observation and
+decides, the plant applies the action (clipped to its box) and advances, and the
+stage cost is charged on what the plant applied and metered
+(:func:`lbcx.building.physics.charged`).  Everything is recorded in a :class:`Rollout`.
+The plant is anything with :class:`lbcx.plants.base.Plant`'s methods; a
+:class:`~lbcx.building.physics.Building` given instead is run as the ROM plant.
 """
 
 from __future__ import annotations
@@ -17,9 +20,11 @@ from joblib import Parallel, delayed, parallel_config
 from tqdm.auto import tqdm
 
 from lbcx.building import physics as phy
-from lbcx.building.physics import ACTION_NAMES, COST_TERMS, N_ACTIONS, Building
+from lbcx.building.physics import ACTION_NAMES, COST_TERMS, Building
+from lbcx.inputs.scenario import Controller, Scenario
+from lbcx.plants.base import Plant
+from lbcx.plants.rom import RomPlant
 from lbcx.resources.threads import per_worker
-from lbcx.scenario import Controller, Scenario
 
 
 @dataclass
@@ -27,8 +32,7 @@ class Rollout:
     """Per-step record of a closed-loop run over ``B`` days of ``N`` steps."""
 
     scenario: Scenario
-    x: np.ndarray  # [B, N+1, 5]
-    T: np.ndarray  # [B, N+1, 5]
+    T: np.ndarray  # [B, N+1, 5] true zone temperatures
     u: np.ndarray  # [B, N, 6] applied (clipped) actions
     p_chiller: np.ndarray  # [B, N] kW
     p_fan: np.ndarray
@@ -74,26 +78,27 @@ class Rollout:
         return pd.DataFrame(cols)
 
 
-def clip_actions(building: Building, u: np.ndarray, n_days: int) -> np.ndarray:
-    """Check shape and finiteness, then clip to the action box."""
+def check_actions(plant: Plant, u: np.ndarray, n_days: int) -> np.ndarray:
+    """The controller's action as a float array, its shape and finiteness checked (the plant clips it)."""
     u = np.asarray(u, dtype=float)
-    if u.shape != (n_days, N_ACTIONS):
-        raise ValueError(f"controller returned actions of shape {u.shape}, expected {(n_days, N_ACTIONS)}")
+    if u.shape != (n_days, plant.lb.size):
+        raise ValueError(f"controller returned actions of shape {u.shape}, expected {(n_days, plant.lb.size)}")
     if not np.all(np.isfinite(u)):
         raise ValueError("controller returned non-finite actions")
-    return np.clip(u, building.lb, building.ub)
+    return u
 
 
 def simulate(
     controller: Controller,
     scenario: Scenario,
-    building: Building,
+    plant: Plant | Building,
     lookahead: int = 12,
     progress: bool = False,
     u_init: np.ndarray | None = None,
     workers: int = 1,
 ) -> Rollout:
-    """Run ``controller`` in closed loop on the exact plant over every day of ``scenario``.
+    """Run ``controller`` in closed loop on ``plant`` over every day of ``scenario`` (a ``Building``: the
+    ROM plant with exact sensors).
 
     ``u_init`` is the action taken to be applied before step 0 (the first
     linearisation point of convex controllers); default minimum power.
@@ -106,26 +111,27 @@ def simulate(
     are concatenated back onto ``controller.stats`` in day order.
     """
     tic = time.perf_counter()
+    plant = RomPlant(plant) if isinstance(plant, Building) else plant
     if workers > 1 and scenario.n_days > 1:
-        out = _simulate_parallel(controller, scenario, building, lookahead, progress, u_init, workers)
+        out = _simulate_parallel(controller, scenario, plant, lookahead, progress, u_init, workers)
     else:
-        out = _simulate(controller, scenario, building, lookahead, progress, u_init)
+        out = _simulate(controller, scenario, plant, lookahead, progress, u_init)
     out.wall_s = time.perf_counter() - tic
     return out
 
 
-def _simulate_day(controller: Controller, scenario: Scenario, building: Building, lookahead: int,
+def _simulate_day(controller: Controller, scenario: Scenario, plant: Plant, lookahead: int,
                   u_init: np.ndarray | None) -> tuple[Rollout, list]:
-    """One worker's job: a private copy of the controller on one day."""
-    rollout = _simulate(controller, scenario, building, lookahead, False, u_init)
+    """One worker's job: private copies of the controller and the plant on one day."""
+    rollout = _simulate(controller, scenario, plant, lookahead, False, u_init)
     return rollout, list(getattr(controller, "stats", None) or [])
 
 
-def _simulate_parallel(controller: Controller, scenario: Scenario, building: Building, lookahead: int,
+def _simulate_parallel(controller: Controller, scenario: Scenario, plant: Plant, lookahead: int,
                        progress: bool, u_init: np.ndarray | None, workers: int) -> Rollout:
     B = scenario.n_days
-    u_inits = np.broadcast_to(building.u_min_power if u_init is None else u_init, (B, N_ACTIONS))
-    jobs = (delayed(_simulate_day)(copy.copy(controller), scenario.subset([d]), building, lookahead,
+    u_inits = np.broadcast_to(plant.u_rest if u_init is None else u_init, (B, plant.lb.size))
+    jobs = (delayed(_simulate_day)(copy.copy(controller), scenario.subset([d]), copy.copy(plant), lookahead,
                                    u_inits[d:d + 1]) for d in range(B))
     # Each worker's BLAS/OpenMP pools get its share of this job's cores.
     with parallel_config(backend="loky", inner_max_num_threads=per_worker(workers)):
@@ -140,20 +146,19 @@ def _simulate_parallel(controller: Controller, scenario: Scenario, building: Bui
 def concat(rollouts: list[Rollout], scenario: Scenario) -> Rollout:
     """Rollouts of some of ``scenario``'s days each, in day order, as the one rollout of ``scenario``."""
     arrays = {k: np.concatenate([getattr(r, k) for r in rollouts])
-              for k in ("x", "T", "u", "p_chiller", "p_fan", "p_total", *COST_TERMS)}
+              for k in ("T", "u", "p_chiller", "p_fan", "p_total", *COST_TERMS)}
     return replace(rollouts[0], scenario=scenario, controller_time_s=sum(r.controller_time_s for r in rollouts),
                    **arrays)
 
 
-def _simulate(controller: Controller, scenario: Scenario, building: Building, lookahead: int,
+def _simulate(controller: Controller, scenario: Scenario, plant: Plant, lookahead: int,
               progress: bool, u_init: np.ndarray | None) -> Rollout:
     B, N = scenario.n_days, scenario.n_steps
-    x = np.empty((B, N + 1, 5))
-    x[:, 0] = building.state_from_temps(scenario.T0)
-    u = np.empty((B, N, N_ACTIONS))
-    u_prev = np.broadcast_to(building.u_min_power if u_init is None else u_init, (B, N_ACTIONS)).copy()
+    u_prev = np.broadcast_to(plant.u_rest if u_init is None else u_init, (B, plant.lb.size)).copy()
+    T, u = np.empty((B, N + 1, scenario.T0.shape[1])), np.empty((B, N, plant.lb.size))
     rec = {k: np.zeros((B, N)) for k in ("p_chiller", "p_fan", "p_total", *COST_TERMS)}
     stages = scenario.stages
+    plant.reset(scenario)
 
     tic = time.perf_counter()
     controller.reset(scenario)
@@ -162,14 +167,16 @@ def _simulate(controller: Controller, scenario: Scenario, building: Building, lo
     steps = tqdm(range(N), desc=f"{getattr(controller, 'name', 'controller')} x {B} days",
                  disable=not progress, leave=False)
     for t in steps:
-        obs = scenario.observe(building, t, x[:, t], u_prev, lookahead)
+        reading = plant.read(t)
+        obs = scenario.observation(t, reading.T, reading.x, u_prev, lookahead)
         tic = time.perf_counter()
         action = controller.act(obs)
         ctrl_time += time.perf_counter() - tic
-        ut = clip_actions(building, action, B)
-        x[:, t + 1], terms = phy.plant_step(building, x[:, t], ut, scenario.w[:, t], stages.at(t))
-        for k, v in terms.items():
+        step = plant.apply(t, check_actions(plant, action, B))
+        terms = phy.charged(plant.dt_h, step.T, step.p_total, stages.at(t))
+        for k, v in {"p_chiller": step.p_chiller, "p_fan": step.p_fan, "p_total": step.p_total, **terms}.items():
             rec[k][:, t] = v
-        u[:, t] = ut
-        u_prev = ut
-    return Rollout(scenario=scenario, x=x, T=phy.temps(building, x), u=u, controller_time_s=ctrl_time, **rec)
+        T[:, t], u[:, t] = step.T, step.u
+        u_prev = step.u
+    T[:, N] = plant.temps()
+    return Rollout(scenario=scenario, T=T, u=u, controller_time_s=ctrl_time, **rec)

@@ -7,7 +7,7 @@ thousands of times a day; the same functions generated as C and compiled
 take less of MPC's time per day, with bit-identical plans.
 
 Compiling a K=48 problem takes about 14 s (:data:`FLAGS`), so the shared
-library is kept in the project's cache (:func:`lbcx.data.fetch.cache_dir`
+library is kept in the project's cache (:func:`lbcx.inputs.fetch.cache_dir`
 ``/compiled``) under a name that hashes
 the generated source, the compiler and its flags: a changed model, horizon or
 option compiles anew, everything else loads in milliseconds.  The library is
@@ -44,7 +44,7 @@ def compiler() -> list[str] | None:
 
 
 def library_dir() -> Path:
-    from lbcx.data.fetch import cache_dir  # the data package imports pandas/pooch: only when compiling
+    from lbcx.inputs.fetch import cache_dir  # the data package imports pandas/pooch: only when compiling
 
     path = cache_dir() / "compiled"
     path.mkdir(parents=True, exist_ok=True)

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from lbcx.building.physics import Building
-from lbcx.scenario import Observation
+from lbcx.inputs.scenario import Observation
 
 #: Comfort band (C) and power limit (kW) of padded stages: never binding, and small enough to keep
 #: the solvers' problem data well scaled (Clarabel stalls on much larger ones, such as 1e6).

@@ -31,7 +31,7 @@ from omegaconf import DictConfig, OmegaConf
 from sqlalchemy import event
 from sqlalchemy.engine import Engine
 
-from lbcx.data.fetch import file_sha256
+from lbcx.inputs.fetch import file_sha256
 
 log = logging.getLogger(__name__)
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from lbcx.data.fetch import DataError
+from lbcx.inputs.fetch import DataError
 
 
 @dataclass(frozen=True)

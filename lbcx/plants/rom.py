@@ -1,4 +1,4 @@
-"""The building the simulator runs, against the model the controllers plan or train with: the ``plant`` group.
+"""The ROM as the plant, against the model the controllers plan or train with: the ``plant`` group.
 
 The physics is written once (:mod:`lbcx.building.physics`); a plant variant is a
 second parameter set of the same model, not a second model.  Controllers keep
@@ -13,6 +13,9 @@ the plant's.  OPT, the clairvoyant baseline, plans on the plant itself, so
   ``1 + gains * N(0, 1)``, drawn once from ``seed``; the decays stay below 1
   (a stable building).  Optionally its sensors are noisy (``sensor_k``).
 
+:class:`RomPlant` is the plant the closed loop steps (:class:`lbcx.plants.base.Plant`): a
+:class:`~lbcx.building.physics.Building` parameter set and its sensors.
+
 A plant's :class:`Sensors` say what the controllers read of the zone
 temperatures on the test days: exact, or off by ``N(0, temp_k^2)`` K drawn from
 ``(seed, day, step)``, so every controller of a comparison reads the same
@@ -22,11 +25,16 @@ wrong value and the plant steps on the true one.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from lbcx.building import physics as phy
 from lbcx.building.physics import N_ZONES, Building
+from lbcx.plants.base import Applied, Reading
+
+if TYPE_CHECKING:
+    from lbcx.inputs.scenario import Scenario
 
 #: Largest decay a perturbed zone keeps (1 would be a zone that never forgets its state).
 MAX_DECAY = 0.999
@@ -53,6 +61,43 @@ class Sensors:
 
 #: Sensors that read the true temperatures.
 EXACT = Sensors()
+
+
+class RomPlant:
+    """The ROM as the plant: ``building``'s dynamics and power (:mod:`lbcx.building.physics`) stepped over
+    a batch of days, each from its own ``T0``, read through ``sensors``."""
+
+    name = "rom"
+
+    def __init__(self, building: Building, sensors: Sensors = EXACT) -> None:
+        self.building, self.sensors = building, sensors
+        self.lb, self.ub, self.dt_h = building.lb, building.ub, building.dt_h
+        #: The action taken as applied before step 0: minimum power.
+        self.u_rest = building.u_min_power
+        self._x: np.ndarray | None = None
+        self._sc: Scenario | None = None
+
+    def reset(self, scenario: Scenario) -> None:
+        self._sc = scenario
+        self._x = self.building.state_from_temps(scenario.T0)
+
+    def read(self, t: int) -> Reading:
+        T = phy.temps(self.building, self._x)
+        if self.sensors.temp_k == 0.0:
+            return Reading(T, self._x)
+        T = self.sensors.read(T, self._sc.days, self._sc.first_step + t)
+        return Reading(T, self.building.state_from_temps(T))
+
+    def apply(self, t: int, u: np.ndarray) -> Applied:
+        b, w = self.building, self._sc.w[:, t]
+        u = np.clip(u, self.lb, self.ub)
+        T = phy.temps(b, self._x)
+        p_ch, p_fan, p_tot = phy.power(b, u, w)
+        self._x = phy.step(b, self._x, u, w, T=T)
+        return Applied(u, T, p_ch, p_fan, p_tot)
+
+    def temps(self) -> np.ndarray:
+        return phy.temps(self.building, self._x)
 
 
 @dataclass(frozen=True)

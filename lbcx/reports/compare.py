@@ -1,7 +1,7 @@
 """Paired comparisons on the test days, wins, and the paper's findings as checks (for the reports).
 
 Every comparison pairs two cells (program, controller, lookahead) on the test days they share,
-each cell's daily cost averaged over its seeds; :mod:`lbcx.cli.stats` gives the intervals.
+each cell's daily cost averaged over its seeds; :mod:`lbcx.reports.stats` gives the intervals.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from lbcx.cli.runs import artifact
-from lbcx.cli.stats import fmt, paired_interval, wins
+from lbcx.reports.runs import artifact
+from lbcx.reports.stats import fmt, paired_interval, wins
 from lbcx.tracking.plots import K_FREE, PROGRAMS
 
 log = logging.getLogger(__name__)

@@ -28,9 +28,9 @@ from itertools import permutations
 import numpy as np
 import pandas as pd
 
-from lbcx.cli.compare import Cell, cell_label, compare, daily_costs, find_cell, hottest_fifth
-from lbcx.cli.runs import kind_of, markdown, table_rel_error
-from lbcx.cli.stats import fmt, seed_interval
+from lbcx.reports.compare import Cell, cell_label, compare, daily_costs, find_cell, hottest_fifth
+from lbcx.reports.runs import kind_of, markdown, table_rel_error
+from lbcx.reports.stats import fmt, seed_interval
 from lbcx.tracking.plots import LINESTYLES, MARKERS, ORDER, PROGRAMS, headless, legend_below, palette, save
 
 #: The pseudo-condition of the perfect condition's runs scored on the hottest fifth of their test days.
@@ -59,7 +59,7 @@ class Scored:
 
 
 def score_conditions(runs: pd.DataFrame) -> tuple[dict[str, Scored], list[str]]:
-    """Per condition of ``runs`` (:func:`lbcx.cli.runs.load_condition_runs`), its cells scored, and notes
+    """Per condition of ``runs`` (:func:`lbcx.reports.runs.load_condition_runs`), its cells scored, and notes
     naming what could not be.  A condition without its own OPT run borrows the OPT of another with the
     same baseline key (a forecast changes no baseline: OPT reads the true weather).  A condition run on
     several buildings pools them (:func:`pool_buildings`), each against its own OPT.  When some condition

@@ -5,7 +5,7 @@ comfort band, initial temperatures) for ``B`` days at once, so the simulator
 and the learners are vectorised over days.  ``Scenario.observe`` builds what a
 controller may see at step ``t`` (paper section 2.5): exact K-step forecasts
 of weather (assumption A.2) by default, or what the scenario's forecast model
-(:mod:`lbcx.forecast`) makes of them, and the program's information, where RTP
+(:mod:`lbcx.inputs.forecast`) makes of them, and the program's information, where RTP
 is forecast by the day-ahead price.  The plant always runs on ``Scenario.w``.
 
 A controller is built from config (``_target_`` + ``hydra.utils.instantiate``)
@@ -35,11 +35,10 @@ import numpy as np
 import pandas as pd
 
 from lbcx.building.physics import Building, Stage, Weights, temps
-from lbcx.data import Inputs
-from lbcx.data.series import STEPS_PER_DAY, stack_days
-from lbcx.forecast import PERFECT, Forecast
-from lbcx.plant import EXACT, Sensors
-from lbcx.programs import Program
+from lbcx.inputs import Inputs
+from lbcx.inputs.forecast import PERFECT, Forecast
+from lbcx.inputs.programs import Program
+from lbcx.inputs.series import STEPS_PER_DAY, stack_days
 
 
 @dataclass(frozen=True)
@@ -90,8 +89,6 @@ class Scenario:
     w_prev: np.ndarray | None = None
     #: Step of the day of this scenario's first step (``make_scenario``'s ``start_step``).
     first_step: int = 0
-    #: What controllers read of the zone temperatures (the plant steps on the true ones).
-    sensors: Sensors = EXACT
 
     @property
     def n_days(self) -> int:
@@ -126,12 +123,17 @@ class Scenario:
 
     def observe(self, building: Building, t: int, x: np.ndarray, u_prev: np.ndarray,
                 lookahead: int) -> Observation:
-        """The observation at step ``t``; the single place forecasts are made and sensors read."""
+        """The observation at step ``t`` of a rollout on the model ``building`` from its state ``x``
+        (exact readings: learners' training rollouts, tests)."""
+        return self.observation(t, temps(building, x), x, u_prev, lookahead)
+
+    def observation(self, t: int, T: np.ndarray, x: np.ndarray, u_prev: np.ndarray, lookahead: int) -> Observation:
+        """The observation at step ``t`` from the zone temperatures ``T`` as read and the model state ``x`` they
+        stand for (a plant's :class:`~lbcx.plants.base.Reading`); the single place forecasts are made."""
         end = min(t + lookahead, self.n_steps)
         sl = slice(t, end)
-        T = self.sensors.read(temps(building, x), self.days, self.first_step + t)
         return Observation(
-            t=t, x=x if self.sensors.temp_k == 0.0 else building.state_from_temps(T), T=T, u_prev=u_prev,
+            t=t, x=x, T=T, u_prev=u_prev,
             w=self.forecast.weather(self.w, self.w_prev, self.days, self.first_step, t, end),
             price=self.price_forecast[:, sl],
             limit=None if self.limit is None else self.limit[:, sl],

@@ -1,7 +1,7 @@
 """What controllers are told about the future weather: the ``forecast`` group.
 
 A forecast model turns the true exogenous inputs of a batch of days into the
-window a controller sees at step ``t`` (:meth:`lbcx.scenario.Scenario.observe`,
+window a controller sees at step ``t`` (:meth:`lbcx.inputs.scenario.Scenario.observe`,
 the one place observations are made).  The plant always runs on the true
 inputs, and OPT, an oracle, reads them directly, so under a wrong forecast
 ``rel_error_vs_opt`` is the regret against perfect information.  Element 0 of a

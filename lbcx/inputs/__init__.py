@@ -1,8 +1,8 @@
 """Inputs of an experiment: the building model, prices, comfort band, exogenous days.
 
 ``load_inputs`` is the one entry point: it fetches the published files
-(:mod:`lbcx.data.fetch`), generates or reads the exogenous inputs
-(:mod:`lbcx.data.weather`, :mod:`lbcx.data.series`), validates everything and
+(:mod:`lbcx.inputs.fetch`), generates or reads the exogenous inputs
+(:mod:`lbcx.inputs.weather`, :mod:`lbcx.inputs.series`), validates everything and
 returns an :class:`Inputs`.
 """
 
@@ -18,9 +18,9 @@ import numpy as np
 import pandas as pd
 
 from lbcx.building.physics import Building
-from lbcx.data.fetch import DataError, cache_dir, fetch, file_sha256, load_model, safe_unpickle
-from lbcx.data.series import STEPS_PER_DAY, load_comfort_band, load_exogenous, load_prices
-from lbcx.data.weather import GainsModel, cached_exogenous
+from lbcx.inputs.fetch import DataError, cache_dir, fetch, file_sha256, load_model, safe_unpickle
+from lbcx.inputs.series import STEPS_PER_DAY, load_comfort_band, load_exogenous, load_prices
+from lbcx.inputs.weather import GainsModel, cached_exogenous
 
 __all__ = ["STEPS_PER_DAY", "DataError", "GainsModel", "Inputs", "fetch", "load_inputs", "safe_unpickle",
            "select_days"]

@@ -1,6 +1,6 @@
 """Reading and validating the 5-minute time series: prices, comfort band, exogenous inputs.
 
-Every check raises one :class:`~lbcx.data.fetch.DataError` that names the file
+Every check raises one :class:`~lbcx.inputs.fetch.DataError` that names the file
 and, where it applies, the column, so a user holding their own data knows what
 to fix.
 """
@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from lbcx.building.physics import EXO_NAMES
-from lbcx.data.fetch import DataError
+from lbcx.inputs.fetch import DataError
 
 STEP = pd.Timedelta(minutes=5)
 STEPS_PER_DAY = 288

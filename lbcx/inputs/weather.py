@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from lbcx.building.physics import EXO_NAMES, N_ZONES
-from lbcx.data.fetch import DataError
+from lbcx.inputs.fetch import DataError
 
 TMY_FILES = ("723170TYA.CSV", "12839.tm2")
 

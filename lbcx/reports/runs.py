@@ -21,7 +21,7 @@ import mlflow
 import numpy as np
 import pandas as pd
 
-from lbcx.cli.stats import fmt, seed_interval
+from lbcx.reports.stats import fmt, seed_interval
 from lbcx.tracking.plots import K_FREE
 
 

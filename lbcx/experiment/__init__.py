@@ -1,0 +1,1 @@
+"""The experiment one config describes: its assembly (:mod:`lbcx.experiment.assembly`)."""
