@@ -185,51 +185,16 @@ class RLC(PolicyLearner):
             algo.stop()
             return
         c = self.cfg
-        algo = self._algo  # a second fit() continues training (up to a larger budget)
-        if algo is None and c["resume_from"]:
-            # The best policy so far comes along, so the resumed run tests (and keeps as checkpoints/best)
-            # the best of the whole curve, also when nothing after the resume beats it.
-            best_path = artifact_path(c["resume_from"], "best")
-            best_algo = self._restore(best_path)
-            self._best_state = best_algo.get_module().get_state()
-            best_algo.stop()
-            algo = self._restore(artifact_path(c["resume_from"], "last"))
-            if tracker is not None:
-                tracker.log_artifacts(best_path, artifact_path="checkpoints/best")
-                for row in self.history:
-                    tracker.log_metrics(_metrics(row), step=int(row["episodes"]))
-        elif algo is None:
-            self._ray()
-            algo = self.algorithm_config(train).build_algo()
-            if c["init_log_std"] is not None:
-                _set_initial_log_std(algo, float(c["init_log_std"]))
-        self._algo = algo
+        if self._algo is None:  # a second fit() continues training (up to a larger budget)
+            self._algo = self._start(train, tracker)
+        algo = self._algo
         self._module = algo.get_module()
         best, best_state = score(self.history, val is not None), self._best_state
         wall0 = time.perf_counter() - (self.history[-1]["wall_s"] if self.history else 0.0)
-        # Progress in env steps towards that budget (in iterations when the budget is iterations).
-        by_steps = c["env_steps"] is not None or c["iterations"] is None
-        bar = tqdm(desc="RLC env steps" if by_steps else "RLC iterations", disable=not self.progress, leave=False,
-                   total=c["env_steps"] if by_steps else c["iterations"], unit_scale=by_steps,
-                   initial=(self.history[-1]["env_steps"] if self.history else 0) if by_steps else len(self.history))
+        bar, by_steps = self._bar()
         last = self._spent(wall0) or self.plateau
         while not last:  # decided once per iteration, so the last iteration is always the validated one
-            res = algo.train()
-            er = res.get("env_runners", {})
-            it = len(self.history)
-            row = {"iteration": it, "episodes": float(er.get("num_episodes_lifetime", 0)),
-                   "env_steps": float(res.get("num_env_steps_sampled_lifetime", 0)),
-                   "wall_s": time.perf_counter() - wall0,
-                   "train/cost_mean": -float(er.get("episode_return_mean", np.nan)) / float(c["reward_scale"])}
-            last = self._spent(wall0, extra=row)
-            self._module = algo.get_module()
-            if val is not None and (it % int(c["val_every"]) == 0 or last):
-                row["val/cost_mean"] = self.evaluate(val)
-            self.history.append(row)
-            if not last and self.plateau:  # this row was validated, and it was the last check allowed
-                last = True
-                log.info("RLC: validation cost has not improved in %d checks; stopping after %d iterations",
-                         c["plateau_checks"], len(self.history))
+            row, last = self._iteration(algo, wall0, val)
             bar.update(row["env_steps"] - bar.n if by_steps else 1)
             bar.set_postfix(cost=f"{row['train/cost_mean']:.1f}", val=f"{row.get('val/cost_mean', float('nan')):.1f}")
             now = score([row], val is not None)
@@ -240,11 +205,65 @@ class RLC(PolicyLearner):
                 tracker.log_metrics(_metrics(row), step=int(row["episodes"]))
                 if improved:
                     self._save(algo, tracker, "best")
-                if it % int(c["checkpoint_every"]) == 0 or last:
+                if row["iteration"] % int(c["checkpoint_every"]) == 0 or last:
                     self._save(algo, tracker, "last")
         self._best_state = best_state
         if best_state is not None:
             self._module.set_state(best_state)
+
+    def _start(self, train: Scenario, tracker: Any) -> Any:
+        """The algorithm to train: restored from ``trainer.resume_from`` (with its best policy and curve),
+        or built fresh on Ray."""
+        c = self.cfg
+        if not c["resume_from"]:
+            self._ray()
+            algo = self.algorithm_config(train).build_algo()
+            if c["init_log_std"] is not None:
+                _set_initial_log_std(algo, float(c["init_log_std"]))
+            return algo
+        # The best policy so far comes along, so the resumed run tests (and keeps as checkpoints/best)
+        # the best of the whole curve, also when nothing after the resume beats it.
+        best_path = artifact_path(c["resume_from"], "best")
+        best_algo = self._restore(best_path)
+        self._best_state = best_algo.get_module().get_state()
+        best_algo.stop()
+        algo = self._restore(artifact_path(c["resume_from"], "last"))  # its curve is the run's so far
+        if tracker is not None:
+            tracker.log_artifacts(best_path, artifact_path="checkpoints/best")
+            for row in self.history:
+                tracker.log_metrics(_metrics(row), step=int(row["episodes"]))
+        return algo
+
+    def _bar(self) -> tuple[Any, bool]:
+        """Progress in env steps towards the budget (in iterations when the budget is iterations)."""
+        c = self.cfg
+        by_steps = c["env_steps"] is not None or c["iterations"] is None
+        done = (self.history[-1]["env_steps"] if self.history else 0) if by_steps else len(self.history)
+        bar = tqdm(desc="RLC env steps" if by_steps else "RLC iterations", disable=not self.progress, leave=False,
+                   total=c["env_steps"] if by_steps else c["iterations"], unit_scale=by_steps, initial=done)
+        return bar, by_steps
+
+    def _iteration(self, algo: Any, wall0: float, val: Scenario | None) -> tuple[dict[str, float], bool]:
+        """One PPO iteration, validated every ``trainer.val_every`` and on the last: its curve row (appended to
+        ``history``) and whether it is the last (budget spent or validation plateaued)."""
+        c = self.cfg
+        res = algo.train()
+        er = res.get("env_runners", {})
+        it = len(self.history)
+        row = {"iteration": it, "episodes": float(er.get("num_episodes_lifetime", 0)),
+               "env_steps": float(res.get("num_env_steps_sampled_lifetime", 0)),
+               "wall_s": time.perf_counter() - wall0,
+               "train/cost_mean": -float(er.get("episode_return_mean", np.nan)) / float(c["reward_scale"])}
+        last = self._spent(wall0, extra=row)
+        self._module = algo.get_module()
+        if val is not None and (it % int(c["val_every"]) == 0 or last):
+            row["val/cost_mean"] = self.evaluate(val)
+        self.history.append(row)
+        if not last and self.plateau:  # this row was validated, and it was the last check allowed
+            last = True
+            log.info("RLC: validation cost has not improved in %d checks; stopping after %d iterations",
+                     c["plateau_checks"], len(self.history))
+        return row, last
 
     @property
     def plateau(self) -> bool:
