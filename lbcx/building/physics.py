@@ -263,12 +263,9 @@ def charged(dt_h: float, T: Any, p_total: Any, stage: Stage, ops: Ops = NUMPY) -
         lo, hi = ops.expand(lo), ops.expand(hi)  # one band value per batch entry: broadcast over zones
     comfort = stage.weights.mu * ops.sum(outside_sq(T, lo, hi, ops))
     terms = {"energy_cost": energy, "comfort_cost": comfort}
-    total = energy + comfort
     if stage.limit is not None:
-        pc = stage.weights.nu * outside_sq(p_total, None, stage.limit, ops)
-        terms["pc_cost"] = pc
-        total = total + pc
-    terms["cost"] = total
+        terms["pc_cost"] = stage.weights.nu * outside_sq(p_total, None, stage.limit, ops)
+    terms["cost"] = energy + comfort if stage.limit is None else energy + comfort + terms["pc_cost"]
     return terms
 
 

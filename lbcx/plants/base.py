@@ -4,7 +4,7 @@ A plant runs a :class:`~lbcx.inputs.scenario.Scenario`'s days: :meth:`Plant.rese
 then at every step ``t`` the loop reads its sensors (:meth:`Plant.read`), asks the controller for an
 action and hands it over (:meth:`Plant.apply`), which advances the building one step and reports what the
 equipment applied and the electric power it metered.  The loop charges the DR program's cost on that
-report (:func:`lbcx.building.physics.cost_terms`), so every plant is scored by the same formula.
+report (:func:`lbcx.building.physics.charged`), so every plant is scored by the same formula.
 """
 
 from __future__ import annotations
@@ -51,6 +51,8 @@ class Plant(Protocol):
     ub: np.ndarray
     #: Hours per step (the cost of energy is ``price * p_total * dt_h``).
     dt_h: float
+    #: ``[A]`` the action taken as the one before the first step (the controllers' ``u_prev`` at step 0).
+    u_rest: np.ndarray
 
     def reset(self, scenario: Scenario) -> None:
         """Start the scenario's days at their first step."""
