@@ -29,6 +29,12 @@ def pytest_configure(config):
         pytest.exit(f"lbcx tests need the paper's published data files: {err}", returncode=3)
 
 
+@pytest.fixture
+def store(tmp_path):
+    """A fresh MLflow store for one test: sqlite in its ``tmp_path``."""
+    return f"sqlite:///{tmp_path}/mlflow.db"
+
+
 @pytest.fixture(scope="session")
 def inputs():
     from lbcx.inputs import load_inputs

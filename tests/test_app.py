@@ -109,10 +109,10 @@ def test_config_errors_name_the_key(overrides, error, message):
 
 
 @pytest.fixture
-def store(tmp_path, monkeypatch):
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
+def store(store, tmp_path, monkeypatch):
+    """The shared store, run from inside ``tmp_path`` (Hydra's and MLflow's relative paths land there)."""
     monkeypatch.chdir(tmp_path)
-    return uri
+    return store
 
 
 def _runs(uri, program="tou"):

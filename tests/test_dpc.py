@@ -146,11 +146,10 @@ TRAIN = ["controller=dpc", "lookahead=3", "days.train.limit=2", "days.val.limit=
          "progress=false"]
 
 
-def test_training_tracks_checkpoints_and_resumes(tmp_path, monkeypatch):
+def test_training_tracks_checkpoints_and_resumes(store, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
-    client = mlflow.MlflowClient(uri)
-    first = run(compose_config([*TRAIN, "trainer.epochs=4", f"mlflow.tracking_uri={uri}"])).iloc[0]
+    client = mlflow.MlflowClient(store)
+    first = run(compose_config([*TRAIN, "trainer.epochs=4", f"mlflow.tracking_uri={store}"])).iloc[0]
     rid = first["run_id"]
     curve = client.get_metric_history(rid, "train/cost_mean")
     assert [m.step for m in curve] == [2, 4, 6, 8]  # episodes (days) seen
@@ -160,28 +159,27 @@ def test_training_tracks_checkpoints_and_resumes(tmp_path, monkeypatch):
     assert {"checkpoints/best.pt", "checkpoints/last.pt"} <= {a.path for a in client.list_artifacts(rid, "checkpoints")}
     # Resume: the new run continues at epoch 4 and shows the whole curve.
     second = run(compose_config([*TRAIN, "trainer.epochs=6", f"trainer.resume_from={rid}",
-                                 f"mlflow.tracking_uri={uri}"])).iloc[0]
+                                 f"mlflow.tracking_uri={store}"])).iloc[0]
     steps = [m.step for m in client.get_metric_history(second["run_id"], "train/cost_mean")]
     assert steps == [2, 4, 6, 8, 10, 12]
     # Evaluation alone from the first run's best checkpoint reproduces its test cost.
-    again = run(compose_config([*TRAIN, f"controller.checkpoint={rid}", f"mlflow.tracking_uri={uri}"])).iloc[0]
+    again = run(compose_config([*TRAIN, f"controller.checkpoint={rid}", f"mlflow.tracking_uri={store}"])).iloc[0]
     assert again["cost_mean"] == pytest.approx(first["cost_mean"], rel=1e-6)
     assert client.get_run(again["run_id"]).data.metrics["train/time_s"] < 5
     # Another network than the checkpoint's is one clear error naming the setting, not torch's size mismatch.
-    other = [*TRAIN, f"controller.checkpoint={rid}", "controller.hidden=[8]", f"mlflow.tracking_uri={uri}"]
+    other = [*TRAIN, f"controller.checkpoint={rid}", "controller.hidden=[8]", f"mlflow.tracking_uri={store}"]
     with pytest.raises(ValueError, match=r"layers \[16\], this config builds \[8\]: set controller.hidden=\[16\]"):
         run(compose_config(other))
 
 
 @pytest.mark.parametrize("left_as", ["FAILED", "RUNNING"])
-def test_interrupted_learner_is_resumed_on_rerun(left_as, tmp_path, monkeypatch):
+def test_interrupted_learner_is_resumed_on_rerun(store, left_as, tmp_path, monkeypatch):
     """Re-running the config of an interrupted training run resumes it from its last checkpoint: a run that
     crashed (FAILED), or one killed outright, which never ends itself (RUNNING) and is then marked KILLED."""
     monkeypatch.chdir(tmp_path)
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
-    cfg = [*TRAIN, "trainer.epochs=2", f"mlflow.tracking_uri={uri}"]
+    cfg = [*TRAIN, "trainer.epochs=2", f"mlflow.tracking_uri={store}"]
     first = run(compose_config(cfg)).iloc[0]
-    client = mlflow.MlflowClient(uri)
+    client = mlflow.MlflowClient(store)
     client.update_run(first["run_id"], status=left_as)  # as if interrupted after its last checkpoint
     second = run(compose_config(cfg)).iloc[0]
     assert second["run_id"] != first["run_id"]
@@ -191,11 +189,10 @@ def test_interrupted_learner_is_resumed_on_rerun(left_as, tmp_path, monkeypatch)
     assert client.get_run(second["run_id"]).info.status == "FINISHED"
 
 
-def test_bad_checkpoint_is_one_clear_error(tmp_path, monkeypatch):
+def test_bad_checkpoint_is_one_clear_error(store, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
     with pytest.raises(ValueError, match=r"controller.checkpoint=nope: no such run in sqlite:///"):
-        run(compose_config([*TRAIN, "controller.checkpoint=nope", f"mlflow.tracking_uri={uri}"]))
+        run(compose_config([*TRAIN, "controller.checkpoint=nope", f"mlflow.tracking_uri={store}"]))
     assert len(mlflow.search_runs(search_all_experiments=True)) == 0  # refused before OPT or any run
 
 
@@ -249,16 +246,15 @@ def test_the_chosen_checkpoint_depends_on_the_validation_days_only(tmp_path, mon
     assert tag0 == tag1 == "2020-07-25..2020-07-25 (1)"
 
 
-def test_a_run_that_differs_only_in_its_test_reuses_the_training(tmp_path, monkeypatch):
+def test_a_run_that_differs_only_in_its_test_reuses_the_training(store, tmp_path, monkeypatch):
     """A perturbed plant changes only the test: the run loads the nominal run's best checkpoint (no second
     training) and scores it as that checkpoint scores on the perturbed plant.  A noisy forecast, which
     training also sees by default, trains anew."""
     monkeypatch.chdir(tmp_path)
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
-    cfg = [*TRAIN, "trainer.epochs=2", f"mlflow.tracking_uri={uri}"]
+    cfg = [*TRAIN, "trainer.epochs=2", f"mlflow.tracking_uri={store}"]
     first = run(compose_config(cfg)).iloc[0]
     shifted = run(compose_config([*cfg, "plant=perturbed"])).iloc[0]
-    client = mlflow.MlflowClient(uri)
+    client = mlflow.MlflowClient(store)
     tags, params = (lambda r: (r.data.tags, r.data.params))(client.get_run(shifted["run_id"]))
     assert tags["trained_by"] == first["run_id"] and params["controller.checkpoint"] == first["run_id"]
     assert tags["training_key"] == client.get_run(first["run_id"]).data.tags["training_key"]

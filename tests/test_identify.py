@@ -151,7 +151,7 @@ def test_identified_model_is_what_controllers_get_and_opt_keeps_the_plant():
         build(compose_config(["model=identified", "model.method=fast", *SHORT]))
 
 
-def test_a_run_on_the_identified_model_logs_it(tmp_path, monkeypatch):
+def test_a_run_on_the_identified_model_logs_it(store, tmp_path, monkeypatch):
     import mlflow
     from omegaconf import OmegaConf
 
@@ -160,10 +160,9 @@ def test_a_run_on_the_identified_model_logs_it(tmp_path, monkeypatch):
     from lbcx.config import compose_config
 
     monkeypatch.chdir(tmp_path)
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
-    row = run(compose_config(["model=identified", "model.days=1", "baseline=false", f"mlflow.tracking_uri={uri}",
+    row = run(compose_config(["model=identified", "model.days=1", "baseline=false", f"mlflow.tracking_uri={store}",
                               *SHORT])).iloc[0]
-    client = mlflow.MlflowClient(uri)
+    client = mlflow.MlflowClient(store)
     r = client.get_run(row["run_id"])
     assert r.data.metrics["model/train_open_loop_rmse_k_max"] < 1e-6 and r.data.metrics["model/days"] == 1
     assert "identified_model.yaml" in {a.path for a in client.list_artifacts(row["run_id"])}
@@ -172,7 +171,7 @@ def test_a_run_on_the_identified_model_logs_it(tmp_path, monkeypatch):
 
 
 
-def test_a_run_with_noisy_sensors_logs_their_readings_and_a_fit_reads_them(tmp_path, monkeypatch):
+def test_a_run_with_noisy_sensors_logs_their_readings_and_a_fit_reads_them(store, tmp_path, monkeypatch):
     """A perturbed plant with plant.sensor_k=0.2: the trajectory table has the sensors' readings beside the
     true temperatures, and identifying from the run reads the readings, as a building's data would be."""
     import mlflow
@@ -181,10 +180,9 @@ def test_a_run_with_noisy_sensors_logs_their_readings_and_a_fit_reads_them(tmp_p
     from lbcx.config import compose_config
 
     monkeypatch.chdir(tmp_path)
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
-    noisy = ["plant=perturbed", "plant.sensor_k=0.2", "baseline=false", f"mlflow.tracking_uri={uri}"]
+    noisy = ["plant=perturbed", "plant.sensor_k=0.2", "baseline=false", f"mlflow.tracking_uri={store}"]
     row = run(compose_config([*noisy, *SHORT])).iloc[0]
-    mlflow.set_tracking_uri(uri)
+    mlflow.set_tracking_uri(store)
     traj = pd.read_parquet(mlflow.artifacts.download_artifacts(run_id=row["run_id"],
                                                                artifact_path="trajectories.parquet"))
     noise = traj[[f"T_{z}_sensor" for z in range(1, 6)]].to_numpy() - traj[[f"T_{z}" for z in range(1, 6)]].to_numpy()
@@ -193,7 +191,7 @@ def test_a_run_with_noisy_sensors_logs_their_readings_and_a_fit_reads_them(tmp_p
     np.testing.assert_array_equal(data.T[0], traj[[f"T_{z}_sensor" for z in range(1, 6)]].to_numpy())
     with pytest.raises(DataError, match=r"sensor columns \['T_2_sensor', .*'T_5_sensor'\] missing"):
         from_frame(traj.drop(columns=["T_2_sensor", "T_5_sensor"]), "t.csv")
-    exact = run(compose_config(["baseline=false", f"mlflow.tracking_uri={uri}", *SHORT])).iloc[0]
+    exact = run(compose_config(["baseline=false", f"mlflow.tracking_uri={store}", *SHORT])).iloc[0]
     assert "T_1_sensor" not in pd.read_parquet(mlflow.artifacts.download_artifacts(
         run_id=exact["run_id"], artifact_path="trajectories.parquet")).columns
 
@@ -245,7 +243,7 @@ def test_adaptive_model_reidentifies_between_test_days_from_their_own_data(short
         Adaptive(every=0)
 
 
-def test_an_adaptive_run_logs_its_refits(tmp_path, monkeypatch):
+def test_an_adaptive_run_logs_its_refits(store, tmp_path, monkeypatch):
     """python run.py model=adaptive controller=mpcc on a perturbed plant: MPC-C re-identifies after each of
     the first two of three test days, from noise-free data, and the run logs it."""
     import mlflow
@@ -254,10 +252,9 @@ def test_an_adaptive_run_logs_its_refits(tmp_path, monkeypatch):
     from lbcx.config import compose_config
 
     monkeypatch.chdir(tmp_path)
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
     days = [s for s in SHORT if not s.startswith(("days.test.limit", "days.n_steps"))]
     row = run(compose_config(["model=adaptive", "controller=mpcc", "lookahead=6", "plant=perturbed",
-                              "plant.dynamics=0.1", "baseline=false", f"mlflow.tracking_uri={uri}",
+                              "plant.dynamics=0.1", "baseline=false", f"mlflow.tracking_uri={store}",
                               "days.test.limit=3", "days.n_steps=24", *days])).iloc[0]
-    m = mlflow.MlflowClient(uri).get_run(row["run_id"]).data.metrics
+    m = mlflow.MlflowClient(store).get_run(row["run_id"]).data.metrics
     assert m["model/refits"] == 2 and m["model/days"] == 2 and m["model/train_open_loop_rmse_k_max"] < 1e-6

@@ -337,15 +337,14 @@ def test_failed_solves_are_counted_and_fall_back(short_tou, building):
 
 
 @pytest.mark.parametrize("controller", ["mpc", "mpcc"])
-def test_end_to_end_through_the_app(controller, tmp_path, monkeypatch):
+def test_end_to_end_through_the_app(store, controller, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
     cfg = compose_config([f"controller={controller}", "lookahead=6", "days.test.limit=2", "days.start_step=120",
-                          "days.n_steps=24", "baseline=false", "progress=false", f"mlflow.tracking_uri={uri}",
+                          "days.n_steps=24", "baseline=false", "progress=false", f"mlflow.tracking_uri={store}",
                           "workers=2"])
     table = run(cfg)
     assert list(table["controller"]) == [controller]
-    mlflow.set_tracking_uri(uri)
+    mlflow.set_tracking_uri(store)
     r = mlflow.search_runs(experiment_names=["lbcx-tou"]).iloc[0]
     assert r["status"] == "FINISHED" and r["metrics.test/solver_failures"] == 0
     assert r["metrics.test/solves"] == 2 * 24 and r["metrics.test/solve_s_median"] > 0

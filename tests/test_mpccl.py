@@ -105,11 +105,10 @@ TRAIN = ["controller=mpccl", "lookahead=6", "days.train.limit=2", "days.val.limi
 
 
 @pytest.mark.slow
-def test_training_lowers_cost_tracks_and_resumes(tmp_path, monkeypatch):
+def test_training_lowers_cost_tracks_and_resumes(store, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
-    client = mlflow.MlflowClient(uri)
-    first = run(compose_config([*TRAIN, "trainer.epochs=3", f"mlflow.tracking_uri={uri}"])).iloc[0]
+    client = mlflow.MlflowClient(store)
+    first = run(compose_config([*TRAIN, "trainer.epochs=3", f"mlflow.tracking_uri={store}"])).iloc[0]
     curve = client.get_metric_history(first["run_id"], "train/cost_mean")
     assert [m.step for m in curve] == [2, 4, 6]
     assert curve[-1].value < curve[0].value
@@ -118,8 +117,8 @@ def test_training_lowers_cost_tracks_and_resumes(tmp_path, monkeypatch):
     arts = {a.path for a in client.list_artifacts(first["run_id"], "checkpoints")}
     assert {"checkpoints/best.pt", "checkpoints/last.pt"} <= arts
     second = run(compose_config([*TRAIN, "trainer.epochs=4", f"trainer.resume_from={first['run_id']}",
-                                 f"mlflow.tracking_uri={uri}"])).iloc[0]
+                                 f"mlflow.tracking_uri={store}"])).iloc[0]
     assert [m.step for m in client.get_metric_history(second["run_id"], "train/cost_mean")] == [2, 4, 6, 8]
     again = run(compose_config([*TRAIN, f"controller.checkpoint={first['run_id']}",
-                                f"mlflow.tracking_uri={uri}"])).iloc[0]
+                                f"mlflow.tracking_uri={store}"])).iloc[0]
     assert again["cost_mean"] == pytest.approx(first["cost_mean"], rel=1e-6)

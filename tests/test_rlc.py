@@ -18,11 +18,10 @@ TINY = ["controller=rlc", "lookahead=3", "days.train.limit=2", "days.val.limit=1
 
 
 @pytest.mark.slow
-def test_tiny_ppo_run_tracks_resumes_and_evaluates(tmp_path, monkeypatch):
+def test_tiny_ppo_run_tracks_resumes_and_evaluates(store, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
-    client = mlflow.MlflowClient(uri)
-    first = run(compose_config([*TINY, "trainer.iterations=2", f"mlflow.tracking_uri={uri}"])).iloc[0]
+    client = mlflow.MlflowClient(store)
+    first = run(compose_config([*TINY, "trainer.iterations=2", f"mlflow.tracking_uri={store}"])).iloc[0]
     rid = first["run_id"]
     assert client.get_run(rid).info.status == "FINISHED"
     curve = client.get_metric_history(rid, "train/cost_mean")
@@ -34,17 +33,17 @@ def test_tiny_ppo_run_tracks_resumes_and_evaluates(tmp_path, monkeypatch):
     assert {"checkpoints/best", "checkpoints/last"} <= paths
     # Resume continues the iteration count and the curve, and carries the best policy so far along.
     second = run(compose_config([*TINY, "trainer.iterations=3", f"trainer.resume_from={rid}",
-                                 f"mlflow.tracking_uri={uri}"])).iloc[0]
+                                 f"mlflow.tracking_uri={store}"])).iloc[0]
     assert [m.step for m in client.get_metric_history(second["run_id"], "train/cost_mean")] == [12, 24, 36]
     assert "checkpoints/best" in {a.path for a in client.list_artifacts(second["run_id"], "checkpoints")}
     # Resumed with its budget already spent: no iteration runs, and the run tests the best policy it resumed.
     spent = run(compose_config([*TINY, "trainer.iterations=2", "trainer.checkpoint_every=2",
-                                f"trainer.resume_from={rid}", f"mlflow.tracking_uri={uri}"])).iloc[0]
+                                f"trainer.resume_from={rid}", f"mlflow.tracking_uri={store}"])).iloc[0]
     assert spent["run_id"] not in (rid, second["run_id"])
     assert len(client.get_metric_history(spent["run_id"], "train/cost_mean")) == 2
     assert spent["cost_mean"] == pytest.approx(first["cost_mean"], rel=1e-6)
     # Evaluation alone from the best checkpoint reproduces the first run's test cost.
-    again = run(compose_config([*TINY, f"controller.checkpoint={rid}", f"mlflow.tracking_uri={uri}"])).iloc[0]
+    again = run(compose_config([*TINY, f"controller.checkpoint={rid}", f"mlflow.tracking_uri={store}"])).iloc[0]
     assert again["cost_mean"] == pytest.approx(first["cost_mean"], rel=1e-6)
 
 

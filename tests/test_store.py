@@ -15,16 +15,15 @@ TINY = ["days.test.limit=1", "days.start_step=120", "days.n_steps=12", "progress
 
 
 @pytest.mark.slow
-def test_plain_runs_and_a_multirun_started_together_into_a_new_store_all_finish(tmp_path):
+def test_plain_runs_and_a_multirun_started_together_into_a_new_store_all_finish(store, tmp_path):
     """Three plain runs and a two-job multirun open one brand-new sqlite store at once (they used to
     race on MLflow's schema migrations); all need the same missing OPT baseline, computed once, and
     the two identical RBC jobs (RBC takes no seed) make one run."""
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
     env = {**os.environ, "MPLBACKEND": "Agg"}
     jobs = [[*TINY, "controller=rbc", f"controller.band_width={w}", f"seed={i}", f"hydra.run.dir={tmp_path}/run{i}"]
             for i, w in enumerate((0.4, 0.5, 0.6))]
     jobs.append(["-m", *TINY, "controller=rbc,constant", "seed=9", f"hydra.sweep.dir={tmp_path}/sweep"])
-    procs = [subprocess.Popen([sys.executable, "run.py", *args, f"mlflow.tracking_uri={uri}"], cwd=ROOT, env=env,
+    procs = [subprocess.Popen([sys.executable, "run.py", *args, f"mlflow.tracking_uri={store}"], cwd=ROOT, env=env,
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for args in jobs]
     outs = [p.communicate(timeout=600)[0] for p in procs]
     for p, out in zip(procs, outs, strict=True):
