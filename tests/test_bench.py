@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import pytest
 
+from lbcx.bench import mpc, mpccl, suite
 from lbcx.cli import bench
 
 
@@ -13,14 +14,14 @@ def test_bench_mpc_repeats_report_the_median_and_range_of_the_runs(monkeypatch):
     # The runs' controller times are replaced by known ones (5, 1, 2 s for the one day):
     # median 2 (the mean would be 2.67), range 1-5.
     times = iter([5.0, 1.0, 2.0])
-    real = bench.simulate
+    real = mpc.simulate
 
     def timed(ctrl, sc, *args, **kwargs):
         r = real(ctrl, sc, *args, **kwargs)
         return r if "lookahead" not in kwargs else replace(r, controller_time_s=next(times))  # not OPT's run
 
-    monkeypatch.setattr(bench, "simulate", timed)
-    rows = bench.bench_mpc(["tou"], days=1, lookaheads=[3], names=("mpcc",), repeats=3)
+    monkeypatch.setattr(mpc, "simulate", timed)
+    rows = mpc.bench_mpc(["tou"], days=1, lookaheads=[3], names=("mpcc",), repeats=3)
     assert len(rows) == 1
     row = rows[0]
     assert (row["s_per_day"], row["s_per_day_min"], row["s_per_day_max"]) == (2.0, 1.0, 5.0)
@@ -36,9 +37,9 @@ def test_bench_rejects_zero_repeats(capsys):
 
 def test_bench_learner_sections_get_the_seeds_from_first_seed_on(monkeypatch):
     got = {}
-    monkeypatch.setattr(bench, "reference_s", lambda: 0.0)
+    monkeypatch.setattr(suite, "reference_s", lambda: 0.0)
     for name in ("dpc", "mpccl", "rlc"):
-        monkeypatch.setattr(bench, f"bench_{name}", lambda *a, _n=name, seeds, **k: got.update({_n: list(seeds)}) or [])
+        monkeypatch.setattr(suite, f"bench_{name}", lambda *a, _n=name, seeds, **k: got.update({_n: list(seeds)}) or [])
     bench.main(["dpc", "mpccl", "rlc", "--seeds", "2", "--first-seed", "1"])
     assert got == {"dpc": [1, 2], "mpccl": [1, 2], "rlc": [1, 2]}
     with pytest.raises(SystemExit):
@@ -58,7 +59,7 @@ def test_bench_keeps_the_last_checkpoint_of_a_training():
         def load(self, ckpt):
             return ckpt["epoch"], ckpt["episodes"]
 
-    keeper = bench.LastCheckpoint()
+    keeper = mpccl.LastCheckpoint()
     vals = iter([3.0, 1.0, 2.0])  # epoch 1 validates best; the last is epoch 2
     training.train(Counter(), lambda e, rng: [1.0], lambda: next(vals), {"epochs": 3, "val_every": 1,
                    "checkpoint_every": 1}, keeper, progress=False)
