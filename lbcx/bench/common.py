@@ -1,4 +1,5 @@
-"""What the sections share: their experiments, the summary over seeds, the reference workload."""
+"""What the sections share: their experiments, OPT's costs and the seconds to reach them, the summary over
+seeds, the reference workload."""
 
 from __future__ import annotations
 
@@ -6,9 +7,12 @@ import time
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from lbcx.config import compose_config
+from lbcx.controllers.opt import OPT
 from lbcx.experiment.assembly import build
+from lbcx.loop.simulate import simulate
 from lbcx.reports.stats import fmt, seed_interval
 
 
@@ -20,6 +24,24 @@ def _learner(controller: str, program: str, K: int, seed: int, *overrides: str):
     """A learner's experiment on the full training, validation and test days (``overrides`` last)."""
     return build(compose_config([f"program={program}", f"lookahead={K}", "progress=false",
                                  f"controller={controller}", f"seed={seed}", *overrides]))
+
+
+def splits(exp: Any) -> tuple[Any, Any, Any]:
+    """The experiment's training, validation and test scenarios."""
+    return exp.scenario("train"), exp.scenario("val"), exp.scenario("test")
+
+
+def opt_costs(exp: Any, *scenarios: Any) -> list[Any]:
+    """OPT's mean daily cost on each of ``scenarios`` (the days over two workers): what a learner is scored by."""
+    return [simulate(OPT(exp.building, progress=False), sc, exp.building, workers=2).daily_cost.mean()
+            for sc in scenarios]
+
+
+def s_to_within(curve: pd.DataFrame, opt_val: Any, share: float) -> float:
+    """Wall seconds of a learning curve's first validation within ``share`` of ``opt_val``, OPT's cost on the
+    validation days; NaN if none came that close."""
+    hit = curve[(curve.get("val/cost_mean", pd.Series(dtype=float)) - opt_val) / opt_val <= share]
+    return float(hit["wall_s"].iloc[0]) if len(hit) else float("nan")
 
 
 def over_seeds(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> list[dict[str, Any]]:

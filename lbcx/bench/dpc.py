@@ -9,8 +9,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from lbcx.bench.common import _learner, over_seeds
-from lbcx.controllers.opt import OPT
+from lbcx.bench.common import _learner, opt_costs, over_seeds, s_to_within, splits
 from lbcx.loop.simulate import simulate
 from lbcx.reports.paper import paper_test_s
 
@@ -29,9 +28,8 @@ def bench_dpc(program: str = "tou", K: int = 3, epochs: int = DPC_BENCH_EPOCHS, 
         return _learner("dpc", program, K, seed, f"trainer.epochs={epochs}", *overrides)
 
     exp = experiment(0)
-    train, val, test = (exp.scenario(s) for s in ("train", "val", "test"))
-    opt_cost, opt_val = (simulate(OPT(exp.building, progress=False), sc, exp.building, workers=2).daily_cost.mean()
-                         for sc in (test, val))
+    train, val, test = splits(exp)
+    opt_cost, opt_val = opt_costs(exp, test, val)
     rows = []
     for seed in seeds:
         dpc = experiment(seed).controller()
@@ -45,7 +43,6 @@ def bench_dpc(program: str = "tou", K: int = 3, epochs: int = DPC_BENCH_EPOCHS, 
         print(f"DPC learning curve, seed {seed} (episodes = training days seen):")
         print(curve[[c for c in ("epoch", "episodes", "wall_s", "train/cost_mean", "val/cost_mean") if c in curve]]
               .iloc[:: max(1, len(curve) // 12)].to_string(index=False), flush=True)
-        hit = curve[(curve.get("val/cost_mean", pd.Series(dtype=float)) - opt_val) / opt_val <= 0.02]
         rows.append({"bench": f"DPC {program}", "variant": f"K={K}, {epochs} epochs, seed {seed}",
                      "train_s": round(train_s, 1), "paper_train_s": 3890.5, "target_train_s": 60.0,
                      "s_per_grad_step_8_days_1_thread": round(step_s, 3),
@@ -53,7 +50,7 @@ def bench_dpc(program: str = "tou", K: int = 3, epochs: int = DPC_BENCH_EPOCHS, 
                      "paper_s_per_day": paper_test_s("dpc", None, program),
                      "rel_error_vs_opt": round(float(r.daily_cost.mean() / opt_cost - 1), 4), "target_rel_error": 0.02,
                      # the first validation within 2% of OPT on the validation days
-                     "s_to_within_2pct_val": round(float(hit["wall_s"].iloc[0]), 1) if len(hit) else float("nan")})
+                     "s_to_within_2pct_val": round(s_to_within(curve, opt_val, 0.02), 1)})
         print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
     return rows + over_seeds(rows, ("rel_error_vs_opt", "train_s"))
 

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from lbcx.bench.common import _learner, over_seeds
+from lbcx.bench.common import _learner, over_seeds, splits
 from lbcx.controllers.mpc import MPC
 from lbcx.controllers.mpcc import MPCC
 from lbcx.controllers.opt import OPT
@@ -64,7 +64,7 @@ def _mpccl_run(K: int, epochs: int, batch_days: int, seed: int, overrides: tuple
     from lbcx.controllers.mpccl import horizons
 
     exp = _learner("mpccl", "tou", K, seed, f"trainer.epochs={epochs}", f"trainer.batch_days={batch_days}", *overrides)
-    train, val, test = (exp.scenario(s) for s in ("train", "val", "test"))
+    train, val, test = splits(exp)
     ctrl = exp.controller()
     h = horizons(train, exp.building, K, ctrl.windows)
     probe = h.days(np.arange(train.n_days))

@@ -9,8 +9,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from lbcx.bench.common import _learner, over_seeds
-from lbcx.controllers.opt import OPT
+from lbcx.bench.common import _learner, opt_costs, over_seeds, s_to_within, splits
 from lbcx.learning.training import score
 from lbcx.loop.simulate import simulate
 
@@ -85,11 +84,10 @@ def bench_rlc(program: str = "tou", K: int = 3, overrides: tuple[str, ...] = (),
         return _learner("rlc", program, K, seed, *overrides)
 
     exp = experiment(seeds[0])
-    train, val, test = (exp.scenario(s) for s in ("train", "val", "test"))
+    train, val, test = splits(exp)
     rows = rlc_throughput(exp.controller(), train)
     print(pd.DataFrame(rows).to_string(index=False), flush=True)
-    opt_cost, opt_val = (simulate(OPT(exp.building, progress=False), sc, exp.building, workers=2).daily_cost.mean()
-                         for sc in (test, val))
+    opt_cost, opt_val = opt_costs(exp, test, val)
     trained = []
     for seed in seeds:
         rlc = experiment(seed).controller()
@@ -103,7 +101,6 @@ def bench_rlc(program: str = "tou", K: int = 3, overrides: tuple[str, ...] = (),
         print(f"RLC learning curve, seed {seed}:")
         print(curve[[c for c in ("iteration", "env_steps", "wall_s", "train/cost_mean", "val/cost_mean") if c in curve]]
               .dropna().to_string(index=False), flush=True)
-        hit = curve[(curve.get("val/cost_mean", pd.Series(dtype=float)) - opt_val) / opt_val <= 0.10]
         last = rlc.history[-1]
         trained.append({"bench": f"RLC {program}", "variant": ", ".join([f"K={K}, seed {seed}", *overrides]),
                         "train_s": round(last["wall_s"], 0), "iterations": len(rlc.history),
@@ -111,7 +108,7 @@ def bench_rlc(program: str = "tou", K: int = 3, overrides: tuple[str, ...] = (),
                         "ppo_env_steps_per_s": round(summary["train/env_steps_per_s"]),
                         "stopped_on_plateau": bool(summary["train/stopped_on_plateau"]),
                         "s_to_best_val": round(summary["train/time_to_best_s"], 0),
-                        "s_to_within_10pct_val": round(float(hit["wall_s"].iloc[0]), 0) if len(hit) else float("nan"),
+                        "s_to_within_10pct_val": round(s_to_within(curve, opt_val, 0.10), 0),
                         "best_val_vs_opt": round(float(score(rlc.history, by_val=True) / opt_val - 1), 4),
                         "rel_error_vs_opt": round(float(tested / opt_cost - 1), 4),
                         "target_rel_error": 0.10, "target_train_s": 900.0,
