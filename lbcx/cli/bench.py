@@ -13,6 +13,7 @@ import pandas as pd
 import lbcx.bench
 from lbcx.bench.mpc import RECEDING
 from lbcx.bench.suite import SECTIONS, Settings, run
+from lbcx.cli import compose, entry
 
 
 def parser() -> argparse.ArgumentParser:
@@ -61,14 +62,27 @@ def _sections(p: argparse.ArgumentParser, args: argparse.Namespace) -> list[str]
     return sections
 
 
+def _check_configs(sections: list[str], settings: Settings) -> None:
+    """Compose the configs the sections make of the command line's programs and overrides, so that a bad
+    one stops the command in one line (:func:`lbcx.cli.compose`) before any section runs."""
+    if {"opt", "mpc"} & set(sections):
+        for prog in settings.programs:
+            compose([f"program={prog}"])
+    for name, overrides in (("mpccl", settings.mpccl_override), ("rlc", settings.rlc_override)):
+        if name in sections:
+            compose([f"controller={name}", *overrides])
+
+
 def main(argv: list[str] | None = None) -> pd.DataFrame:
     p = parser()
     args = p.parse_args(argv)
     sections = _sections(p, args)
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     given = {f.name: getattr(args, f.name) for f in fields(Settings) if f.name != "seeds"}
-    return run(sections, Settings(**given, seeds=seeds))
+    settings = Settings(**given, seeds=seeds)
+    _check_configs(sections, settings)
+    return run(sections, settings)
 
 
 if __name__ == "__main__":
-    main()
+    entry(main)

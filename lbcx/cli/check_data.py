@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from lbcx.config import compose_config
+from lbcx.cli import compose, entry
 from lbcx.controllers.constant import Constant
 from lbcx.experiment.assembly import build
 from lbcx.inputs.scenario import make_scenario
@@ -20,7 +20,7 @@ from lbcx.loop.simulate import simulate
 
 
 def main(overrides: list[str]) -> str:
-    exp = build(compose_config(overrides))
+    exp = build(compose(overrides))
     sc = make_scenario(exp.inputs, exp.program, [d for split in exp.days.values() for d in split])
     occupied = sc.band_hi < 25.0
     lines = [f"exogenous file: {exp.inputs.exogenous_path.name}; {sc.n_days} days; "
@@ -45,4 +45,4 @@ if __name__ == "__main__":
     if {"-h", "--help"} & set(sys.argv[1:]):
         print(__doc__)
     else:
-        main(sys.argv[1:])
+        entry(main, sys.argv[1:])

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import yaml
 
-from lbcx.config import compose_config
+from lbcx.cli import compose, entry
 from lbcx.controllers.rbc import grid_search
 from lbcx.experiment.assembly import build
 
@@ -24,11 +24,11 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--out", default="runs/rbc_search")
     parser.add_argument("--override", action="append", default=[], help="Hydra override, repeatable")
     args = parser.parse_args(argv)
+    cfgs = {prog: compose([f"program={prog}", *args.override]) for prog in args.programs}  # composed before any search
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     schedules = {}
-    for prog in args.programs:
-        cfg = compose_config([f"program={prog}", *args.override])
+    for prog, cfg in cfgs.items():
         exp = build(cfg)
         best, table = grid_search(exp.building, exp.scenario("train"), exp.program.event[0],
                                   progress=cfg.progress)
@@ -40,4 +40,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    entry(main)
