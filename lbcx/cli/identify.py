@@ -23,9 +23,10 @@ import numpy as np
 import pandas as pd
 
 from lbcx.building.physics import Building
+from lbcx.cli import entry
 from lbcx.identify import identify, load_trajectories, open_loop_rmse, save_model
 from lbcx.identify.fit import METHODS, coefficients, simulate
-from lbcx.inputs.fetch import fetch, load_model
+from lbcx.inputs.fetch import DataError, fetch, load_model
 
 COEF_NAMES = ("A", "B_outdoor", "B_supply", "B_neighbour", "B_solar")
 
@@ -61,6 +62,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--prior", default=None, help="model file giving C, mean_output, neighbours, HVAC")
     parser.add_argument("--figure", default=None, help="default: the model file's name with .png")
     args = parser.parse_args(argv)
+    if args.prior and not Path(args.prior).expanduser().is_file():
+        raise DataError(f"--prior {args.prior}: file not found (a model file, e.g. from --out, or models.p)")
     traj = load_trajectories(args.data)
     held = args.held_out_days
     if held < 1 or held >= traj.n_days:
@@ -70,7 +73,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
         parser.error(f"--train-days {n_train}: 1..{traj.n_days - held} days lie before the {held} held out")
     train = traj.subset(slice(traj.n_days - held - n_train, traj.n_days - held))
     held_out = traj.subset(slice(traj.n_days - held, traj.n_days))
-    prior = Building.from_model(load_model(Path(args.prior) if args.prior else fetch("models.p")))
+    prior = Building.from_model(load_model(Path(args.prior).expanduser() if args.prior else fetch("models.p")))
     fit = identify(train, prior, args.method, held_out)
     table = pd.DataFrame({"zone": [f"T_{z + 1}" for z in range(5)],
                           "held_out_one_step_rmse_k": fit.stats["held_out_one_step_rmse_k"],
@@ -88,6 +91,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     title = (f"{traj.source}: held-out days {held_out.days[0]}..{held_out.days[-1]}, fitted on {train.n_days} days "
              f"({fit.method})")
     fig = fig_held_out(fit.building, prior, held_out, title)
+    figure.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(figure, dpi=110)
     with pd.option_context("display.width", 200):
         print(f"identified from {train.n_days} days of {traj.source} in {fit.seconds:.1f} s ({fit.method})")
@@ -98,4 +102,4 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
 
 
 if __name__ == "__main__":
-    main()
+    entry(main)

@@ -3,7 +3,8 @@
     python -m lbcx.cli.ui --store sqlite:///runs/mlflow.db --port 5000     # make ui STORE=...
 
 MLflow's own ``mlflow ui`` opens on its home page; the runs table of an lbcx experiment (one per
-program, ``lbcx-tou``, ...) is one address away, printed here before the server starts.
+program, ``lbcx-tou``, ...) is one address away, printed here before the server starts.  A sqlite
+store that is not there is refused: MLflow would create it empty and serve nothing.
 """
 
 from __future__ import annotations
@@ -13,6 +14,10 @@ import os
 import sys
 
 import mlflow
+
+from lbcx.cli import entry
+from lbcx.config import ConfigError
+from lbcx.reports.runs import check_store
 
 
 def runs_pages(store: str, host: str, port: int) -> dict[str, str]:
@@ -30,6 +35,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--port", type=int, default=5000)
     parser.add_argument("--no-serve", action="store_true", help="print the addresses only")
     args = parser.parse_args(argv)
+    try:
+        check_store(args.store)
+    except FileNotFoundError as err:
+        raise ConfigError(str(err)) from err
     pages = runs_pages(args.store, args.host, args.port)
     if not pages:
         print(f"{args.store}: no lbcx experiment yet (run `python run.py` first)", flush=True)
@@ -41,4 +50,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    entry(main)

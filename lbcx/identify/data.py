@@ -133,7 +133,11 @@ def load_trajectories(source: str | os.PathLike) -> Trajectories:
     if path.suffix.lower() in (".csv", ".parquet", ".pq"):
         if not path.is_file():
             raise DataError(f"{path}: file not found")
-        df = pd.read_csv(path) if path.suffix.lower() == ".csv" else pd.read_parquet(path)
+        try:
+            df = pd.read_csv(path) if path.suffix.lower() == ".csv" else pd.read_parquet(path)
+        except (ValueError, OSError) as err:  # pandas' and pyarrow's errors for an empty or unreadable file
+            raise DataError(f"{path}: not a readable {path.suffix.lower()[1:]} table ({type(err).__name__}: "
+                            f"{err})") from err
         return from_frame(df, str(path))
     import mlflow
 
