@@ -11,8 +11,10 @@ import mlflow
 import pandas as pd
 import pytest
 
-from lbcx.cli.reports import figures, missing_runs, report, results, table_wall_time, tables
 from lbcx.reports import robustness
+from lbcx.reports.figures import figures
+from lbcx.reports.paper_tables import missing_runs, table_wall_time, tables
+from lbcx.reports.report import report, results
 from lbcx.reports.runs import kind_of, load_condition_runs, load_runs
 from lbcx.tracking.plots import palette
 
@@ -392,8 +394,6 @@ def _daily(folder: Path, costs, temps=30.0) -> Path:
 def test_tables_carry_intervals_over_seeds_and_paired_days(tmp_path, monkeypatch):
     """Three DPC seeds: mean and Student's t interval of their errors; DPC against OPT and MPC paired on
     the same days; wins per day; the paper's DPC-3 claim checked from the store alone."""
-    from lbcx.cli.reports import tables
-
     monkeypatch.chdir(tmp_path)  # the fake runs' artifacts (mlruns/) land here
     store = f"sqlite:///{tmp_path}/mlflow.db"
     mlflow.set_tracking_uri(store)
@@ -661,7 +661,8 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
     assert f"from the store `{store}`: {paper} runs at commit `unknown` ({paper})" in text
     assert f"robustness section from the store `{store}`: {len(runs)} runs at commit `unknown` ({len(runs)})" in text
     # make results reads each store once: the runs it has loaded are the ones the report is written from.
-    import lbcx.cli.reports as reports
+    import lbcx.reports.report as pages
+    from lbcx.cli.reports import main
 
     calls = []
 
@@ -670,7 +671,7 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
         monkeypatch.setattr(owner, name, lambda *a, **k: (calls.append(name), call(*a, **k))[1])
 
     for name in ("load_runs", "load_condition_runs"):
-        counted(reports, name)
+        counted(pages, name)
     counted(mlflow, "search_runs")  # each store's runs searched once
-    reports.main(["results", "--store", store, "--robust-store", store, "--out", str(tmp_path / "pub")])
+    main(["results", "--store", store, "--robust-store", store, "--out", str(tmp_path / "pub")])
     assert sorted(calls) == ["load_condition_runs", "load_runs", "search_runs", "search_runs"]
