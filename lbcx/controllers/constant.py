@@ -12,12 +12,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from lbcx.building.physics import N_ACTIONS, Building
+from lbcx.controllers.base import ControllerBase
 from lbcx.inputs.scenario import Observation, Scenario
 
 
 @dataclass
-class Constant:
+class Constant(ControllerBase):
     """Apply ``action`` (``min_power``, ``max_cooling`` or six numbers) at every step."""
+
+    uses_lookahead = False
+    model_free = True
+    order, colour = 3, "C3"
 
     building: Building
     action: str | Sequence[float] = "min_power"

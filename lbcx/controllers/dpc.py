@@ -155,6 +155,8 @@ def _check_cpp_compiler() -> None:
 class DPC(PolicyLearner):
     """A policy trained by back-propagating the realised cost through the exact plant."""
 
+    order, colour = 7, "C7"
+
     trainer_schema: ClassVar[type] = DPCTrainer
 
     #: ``mid`` (default): start at the middle of the box; ``min_power``: output bias near minimum

@@ -61,6 +61,8 @@ class MPC(RecedingHorizon):
     block would wait for the slowest.
     """
 
+    order, colour = 4, "C4"
+
     solver: str = "fatrop"
     ipopt: dict[str, Any] = field(default_factory=dict)
     fatrop: dict[str, Any] = field(default_factory=dict)

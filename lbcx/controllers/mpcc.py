@@ -33,6 +33,8 @@ from lbcx.solvers.horizon import Plan, Window
 class MPCC(RecedingHorizon):
     """Convex MPC with cvxpy (Clarabel by default; OSQP cannot take the fan's cube, SCS/ECOS can)."""
 
+    order, colour = 5, "C5"
+
     solver: str = "CLARABEL"
     solver_options: dict[str, Any] = field(default_factory=dict)
     name: str = "mpcc"

@@ -108,6 +108,9 @@ def horizons(scenario: Scenario, building: phy.Building, K: int, windows: int) -
 class MPCCL(MPCC):
     """MPC-C plus a learned, time-windowed terminal cost."""
 
+    learner = True
+    order, colour = 6, "C6"
+
     #: The trainer settings this learner reads (checked before any work starts).
     trainer_schema: ClassVar[type] = MPCCLTrainer
 

@@ -21,16 +21,20 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from lbcx.building.physics import Building
+from lbcx.controllers.base import ControllerBase
 from lbcx.inputs.scenario import Observation, Scenario
 from lbcx.solvers.nlp import DayProblem, build_day_problem, initial_guess, rollout_states
 
 
 @dataclass
-class OPT:
+class OPT(ControllerBase):
     """Open-loop optimal control with CasADi + IPOPT, one solve per day."""
 
     #: The clairvoyant baseline: built on the simulated plant (``lbcx.plants.rom``), not the controllers' model.
     oracle: ClassVar[bool] = True
+    uses_lookahead = False
+    model_free = True
+    order, colour = 0, "C0"
 
     building: Building
     ipopt: dict[str, Any] = field(default_factory=dict)

@@ -14,13 +14,16 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from lbcx.building.physics import Building
+from lbcx.controllers.base import ControllerBase
 from lbcx.learning.features import Features
 from lbcx.learning.training import trainer_config
 
 
 @dataclass
-class PolicyLearner:
+class PolicyLearner(ControllerBase):
     """Config fields and set-up common to DPC and RLC (subclasses call ``super().__post_init__()``)."""
+
+    learner = True
 
     #: The trainer settings the learner reads (checked before any work starts); set by each subclass.
     trainer_schema: ClassVar[type]

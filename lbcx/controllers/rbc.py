@@ -21,6 +21,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from lbcx.building.physics import N_ZONES, Building
+from lbcx.controllers.base import ControllerBase
 from lbcx.inputs.programs import _minutes
 from lbcx.inputs.scenario import Observation, Scenario
 from lbcx.learning.trainers import RBCGridTrainer
@@ -39,7 +40,7 @@ def setpoint_profile(setpoints: Sequence[Sequence[Any]], times: pd.DatetimeIndex
 
 
 @dataclass
-class RBC:
+class RBC(ControllerBase):
     """Bang-bang set-point follower with a pre-cooling schedule.
 
     ``schedules`` maps program names to ``{setpoints, p_flow, p_temp}``;
@@ -47,6 +48,10 @@ class RBC:
     when cooling, ``p_temp`` the fraction of the supply-temperature range below
     its maximum.
     """
+
+    uses_lookahead = False
+    model_free = True
+    order, colour = 1, "C1"
 
     building: Building
     program: str

@@ -26,12 +26,13 @@ from typing import Any
 import numpy as np
 
 from lbcx.building.physics import N_ACTIONS, N_ZONES, Building, Weights
+from lbcx.controllers.base import ControllerBase
 from lbcx.inputs.scenario import Observation, Scenario
 from lbcx.solvers.horizon import Plan, Window, padded, window
 
 
 @dataclass
-class RecedingHorizon:
+class RecedingHorizon(ControllerBase):
     """The receding-horizon loop; subclasses implement :meth:`solve` for one day's window.
 
     ``horizon`` overrides the experiment's ``lookahead`` (default: plan over the

@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from lbcx.building.physics import ACTION_NAMES, Building
+from lbcx.controllers.base import ControllerBase
 from lbcx.inputs.fetch import DataError
 from lbcx.inputs.scenario import Observation, Scenario
 
@@ -76,13 +77,17 @@ def _clock(step: int) -> str:
 
 
 @dataclass
-class Replay:
+class Replay(ControllerBase):
     """Plays back the actions of a schedule CSV for the scenario's days.
 
     ``building`` gives the action box the schedule is checked against (no box
     check without it); ``allow_clip`` lets values outside the box through, for
     the plant to clip, instead of refusing the file.
     """
+
+    uses_lookahead = False
+    model_free = True
+    order, colour = 2, "C2"
 
     path: str
     building: Building | None = None

@@ -98,6 +98,8 @@ def _env_creator(cfg: Mapping[str, Any]) -> gym.Env | gym.vector.VectorEnv:
 class RLC(PolicyLearner):
     """A PPO policy; online, one forward pass of its mean action per step."""
 
+    order, colour = 8, "C8"
+
     trainer_schema: ClassVar[type] = PPOTrainer
 
     name: str = "rlc"

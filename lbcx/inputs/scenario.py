@@ -185,7 +185,9 @@ def make_scenario(
 
 @runtime_checkable
 class Controller(Protocol):
-    """Reset for a batch of days, act on an observation."""
+    """Reset for a batch of days, act on an observation.  What the pipeline and the reports know of it besides
+    (whether it uses the lookahead, needs a model, learns; its rank and colour in the figures) are class
+    attributes with defaults: :class:`lbcx.controllers.base.ControllerBase`."""
 
     name: str
 
