@@ -34,6 +34,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from lbcx import tracking
 from lbcx.config import CONF_DIR, ConfigError
+from lbcx.controllers.base import Facts
 from lbcx.experiment.assembly import Experiment, build, sensed
 from lbcx.identify import Fit, save_model
 from lbcx.inputs.scenario import Scenario
@@ -41,7 +42,7 @@ from lbcx.loop.metrics import daily_kpis, solver_metrics
 from lbcx.loop.simulate import Rollout, simulate
 from lbcx.resources import memory
 from lbcx.resources.threads import use_threads
-from lbcx.tracking.plots import K_FREE, fig_hottest_day, headless, save
+from lbcx.tracking.plots import fig_hottest_day, headless, save
 
 log = logging.getLogger(__name__)
 
@@ -180,8 +181,7 @@ def run_name(cfg: DictConfig, controller_cfg: DictConfig) -> str:
     """The run's name in the MLflow UI: controller, program, K (for a controller that looks ahead),
     seed (for one that takes a seed: the learners), then what differs from the paper's setting (condition, plant
     seed of a perturbed plant, model source), e.g. ``dpc-tou-K3-s1-mismatch_mid-p2``."""
-    name = controller_cfg.name
-    parts = [name, cfg.program.name, *([] if name in K_FREE else [f"K{cfg.lookahead}"]),
+    parts = [controller_cfg.name, cfg.program.name, *([f"K{cfg.lookahead}"] if uses_lookahead(controller_cfg) else []),
              *([f"s{cfg.seed}"] if "seed" in controller_cfg else [])]  # a controller that takes a seed
     if cfg.condition != "perfect":
         parts.append(cfg.condition)
@@ -232,6 +232,11 @@ def is_learner(controller_cfg: DictConfig) -> bool:
     return hasattr(get_object(controller_cfg._target_), "fit")
 
 
+def uses_lookahead(controller_cfg: DictConfig) -> bool:
+    """Whether the controller's class says its decisions depend on K (:class:`lbcx.controllers.base.ControllerBase`)."""
+    return Facts.of(get_object(controller_cfg._target_)).uses_lookahead
+
+
 def reuse_training(job: Job, force: bool) -> None:
     """A learner whose training another FINISHED run already did (the same training key: it differs only
     in what the test depends on, e.g. the plant or the test site) loads that run's best checkpoint
@@ -269,7 +274,7 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str, ref: f
     log.info("%s: already FINISHED in the store with the same config (run %s); skipping (force=true re-runs)",
              job.run_name, r["run_id"])
     means = {k: r.get(f"metrics.{tracking.kpi_metric(k)}", float("nan")) for k in tracking.SUMMARY_KPIS}
-    return summary(r["run_id"], exp.cfg, job.name, r.get("metrics.test/rel_error_vs_opt", float("nan")), means,
+    return summary(r["run_id"], exp.cfg, job, r.get("metrics.test/rel_error_vs_opt", float("nan")), means,
                    skipped=True)
 
 
@@ -293,7 +298,7 @@ def make_run(exp: Experiment, job: Job, ref: float | None) -> dict[str, Any]:
         log_results(job, controller, rollout, daily, means, rel, trained, readings)
         if exp.identified is not None:
             log_identified(exp.identified)
-    return summary(run_id, exp.cfg, job.name, rel, means)
+    return summary(run_id, exp.cfg, job, rel, means)
 
 
 def log_identified(fit: Fit) -> None:
@@ -355,9 +360,9 @@ def log_results(job: Job, controller: Any, rollout: Rollout, daily: pd.DataFrame
         tracking.log_folder(folder)
 
 
-def summary(run_id: str, cfg: DictConfig, name: str, rel: float, means: dict[str, float],
+def summary(run_id: str, cfg: DictConfig, job: Job, rel: float, means: dict[str, float],
             **extra: Any) -> dict[str, Any]:
-    """The row of a run in the table :func:`run` returns (no lookahead for a controller that has none)."""
-    return {"run_id": run_id, "controller": name, "program": cfg.program.name,
-            "lookahead": pd.NA if name in K_FREE else cfg.lookahead,
+    """The row of a run in the table :func:`run` returns (no lookahead for a controller that does not use one)."""
+    return {"run_id": run_id, "controller": job.name, "program": cfg.program.name,
+            "lookahead": cfg.lookahead if uses_lookahead(job.controller_cfg) else pd.NA,
             "rel_error_vs_opt": rel, **extra, **{f"{k}_mean": v for k, v in means.items()}}
