@@ -10,12 +10,15 @@ import matplotlib.pyplot as plt
 import mlflow
 import pandas as pd
 import pytest
+from omegaconf import OmegaConf
 
+from lbcx.config import CONF_DIR
 from lbcx.reports import robustness
+from lbcx.reports.facts import kind_of
 from lbcx.reports.figures import figures
 from lbcx.reports.paper_tables import missing_runs, table_wall_time, tables
 from lbcx.reports.report import report, results
-from lbcx.reports.runs import kind_of, load_condition_runs, load_runs
+from lbcx.reports.runs import load_condition_runs, load_runs
 from lbcx.tracking.plots import palette
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -110,11 +113,13 @@ def test_smoke_grid_then_report(tmp_path):
 def _fake_run(program: str, controller: str, lookahead: int, key: str, cost: float, rel: float = 0.0,
               artifacts: Path | None = None, seed: int = 0, tags: dict | None = None,
               metrics: dict | None = None) -> str:
-    """A FINISHED run as run() logs it: tags, test metrics and, given a folder, its artifacts."""
+    """A FINISHED run as run() logs it: tags, its controller's class (the param ``controller._target_``, from
+    the controller's YAML), test metrics and, given a folder, its artifacts."""
     mlflow.set_experiment(f"lbcx-{program}")
     with mlflow.start_run() as r:
         mlflow.set_tags({"controller": controller, "program": program, "lookahead": lookahead, "baseline_key": key,
                          "seed": seed, **(tags or {})})
+        mlflow.log_param("controller._target_", OmegaConf.load(CONF_DIR / "controller" / f"{controller}.yaml")._target_)
         mlflow.log_metrics({"test/cost_mean": cost, "test/rel_error_vs_opt": rel, **(metrics or {})})
         if artifacts is not None:
             mlflow.log_artifacts(str(artifacts))

@@ -7,8 +7,8 @@
 
 Reads only finished runs (``mlflow.search_runs`` plus their artifacts), keeps
 the newest run per (program, controller, lookahead, seed), one cell per (program,
-controller) for the controllers that do not use the lookahead (``K_FREE``: their
-tables show none), and writes to ``--out``:
+controller) for the controllers that do not use the lookahead (their class's
+``uses_lookahead``, :mod:`lbcx.reports.facts`: their tables show none), and writes to ``--out``:
 
 * ``table2_time.{md,csv}``: training and per-day test time per controller and
   lookahead, per program, beside the paper's Table 2 (means over seeds);

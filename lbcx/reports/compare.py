@@ -16,11 +16,11 @@ from scipy import stats as sps
 
 from lbcx.reports.runs import artifact
 from lbcx.reports.stats import fmt, paired_interval, wins
-from lbcx.tracking.plots import K_FREE, PROGRAMS
+from lbcx.tracking.plots import PROGRAMS
 
 log = logging.getLogger(__name__)
 
-Cell = tuple[str, str, object]  # program, controller, lookahead (<NA> for K-free controllers)
+Cell = tuple[str, str, object]  # program, controller, lookahead (<NA> for a controller that does not use one)
 
 
 def cell_label(controller: str, lookahead: object) -> str:
@@ -46,9 +46,9 @@ def daily_costs(rel: pd.DataFrame) -> dict[Cell, pd.DataFrame]:
 
 
 def find_cell(daily: dict[Cell, pd.DataFrame], program: str, controller: str, lookahead: object = None):
-    """The cell's days; a K-free controller's whatever its K."""
+    """The cell's days; a cell without a lookahead (its controller uses none) whatever the K asked for."""
     for (p, c, k), d in daily.items():
-        if p == program and c == controller and (controller in K_FREE or lookahead is None or k == lookahead):
+        if p == program and c == controller and (pd.isna(k) or lookahead is None or k == lookahead):
             return d
     return None
 
@@ -62,9 +62,10 @@ def compare(a: pd.DataFrame, b: pd.DataFrame) -> tuple[float, float, float, int]
 
 
 def references(controller: str, lookahead: object) -> list[tuple[str, str, object]]:
-    """What a cell is compared with: OPT; MPC at the same K (for MPC-C, MPC-CL, DPC, RLC); MPC-48 (MPC-CL)."""
+    """What a cell is compared with: OPT; MPC at the same K (for a cell with a lookahead: MPC-C, MPC-CL, DPC,
+    RLC, ...); MPC-48 (MPC-CL)."""
     refs = [("opt", "opt", None)]
-    if controller not in (*K_FREE, "mpc"):
+    if not pd.isna(lookahead) and controller != "mpc":
         refs.append((f"mpc-{int(lookahead)}", "mpc", lookahead))
     if controller == "mpccl":
         refs.append(("mpc-48", "mpc", 48))
@@ -101,6 +102,12 @@ def table_wins(best: pd.DataFrame, daily: dict[Cell, pd.DataFrame], program: str
 
 
 # --- the paper's findings ------------------------------------------------------------------------
+# Each claim is about the controllers the paper names, so the checks name them too.
+
+#: The kinds Figure 8 ranks, those its best-of-kind claims are about.
+FIGURE8_KINDS = ("mpc", "mpcc", "mpccl", "dpc", "rlc")
+#: The learners whose degradation on the hottest PC days the paper claims (Figure 12).
+FIGURE12_LEARNERS = ("dpc", "rlc")
 
 
 @dataclass(frozen=True)
@@ -168,7 +175,7 @@ def hottest_fifth(days: pd.DataFrame) -> pd.Series:
 
 def _hottest_pc_days(rel: pd.DataFrame, daily: dict[Cell, pd.DataFrame]) -> tuple[str, str]:
     opt = find_cell(daily, "pc", "opt")
-    best = rel[(rel["program"] == "pc") & rel["controller"].isin(("dpc", "rlc"))].dropna(subset=["rel_error_vs_opt"])
+    best = rel[(rel["program"] == "pc") & rel["controller"].isin(FIGURE12_LEARNERS)].dropna(subset=["rel_error_vs_opt"])
     if opt is None or best.empty:
         return "not enough runs", "needs OPT and DPC or RLC on PC"
     parts, verdicts = [], []
@@ -191,7 +198,7 @@ def _hottest_pc_days(rel: pd.DataFrame, daily: dict[Cell, pd.DataFrame]) -> tupl
 def _best_of_kind(program: str, top: tuple[str, ...]):
     """The paper's best-of-kind ranking (Figure 8): ``top`` are the kinds it names best on ``program``;
     reproduced when this store's best cells of those kinds are its best ones too."""
-    kinds = ("mpc", "mpcc", "mpccl", "dpc", "rlc")
+    kinds = FIGURE8_KINDS
 
     def check(rel: pd.DataFrame, daily: dict[Cell, pd.DataFrame]) -> tuple[str, str]:
         r = rel[(rel["program"] == program) & rel["controller"].isin(kinds)].dropna(subset=["rel_error_vs_opt"])

@@ -13,10 +13,10 @@ import numpy as np
 import pandas as pd
 
 from lbcx.reports.compare import cell_label, daily_costs
+from lbcx.reports.facts import run_facts
 from lbcx.reports.paper_tables import table_best
 from lbcx.reports.runs import artifact, metric, table_rel_error
 from lbcx.tracking.plots import (
-    K_FREE,
     PROGRAMS,
     fig_hottest_day,
     fig_rel_error,
@@ -28,8 +28,6 @@ from lbcx.tracking.plots import (
 )
 
 log = logging.getLogger(__name__)
-
-LEARNERS = ("dpc", "rlc", "mpccl")
 
 
 def figures(runs: pd.DataFrame, out: Path) -> list[str]:
@@ -96,7 +94,8 @@ def _fig_learning_curves(runs: pd.DataFrame):
     import seaborn as sns
 
     curves = []
-    for _, r in runs[runs["controller"].isin(LEARNERS)].iterrows():
+    learners = pd.Series([f.learner for f in run_facts(runs)], index=runs.index, dtype=bool)
+    for _, r in runs[learners].iterrows():
         client = mlflow.MlflowClient(tracking_uri=r["store"])
         cost = client.get_metric_history(r["run_id"], "val/cost_mean")
         wall = {m.step: m.value for m in client.get_metric_history(r["run_id"], "train/wall_s")}
@@ -152,7 +151,7 @@ def _fig_pc_daily(rel: pd.DataFrame, best: pd.DataFrame):
     import matplotlib.pyplot as plt
     import seaborn as sns
 
-    cells = pd.concat([rel[(rel["program"] == "pc") & rel["controller"].isin(K_FREE)], best[best["program"] == "pc"]])
+    cells = pd.concat([rel[(rel["program"] == "pc") & rel["lookahead"].isna()], best[best["program"] == "pc"]])
     daily = daily_costs(cells.drop_duplicates(["controller", "lookahead"]))
     if not daily:
         return None

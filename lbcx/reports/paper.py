@@ -42,5 +42,17 @@ TRAIN_S: dict[tuple[str, int | None], dict[str, float]] = {
 
 def paper_test_s(controller: str, lookahead: int | None, program: str) -> float:
     """The paper's test time per day, NaN where the table has none."""
-    row = TEST_S.get((controller, lookahead)) or TEST_S.get((controller, None)) or {}
+    return _published(TEST_S, controller, lookahead, program)
+
+
+def paper_train_s(controller: str, lookahead: int | None, program: str) -> float:
+    """The paper's training time, NaN where the table has none."""
+    return _published(TRAIN_S, controller, lookahead, program)
+
+
+def _published(table: dict[tuple[str, int | None], dict[str, float]], controller: str, lookahead: int | None,
+               program: str) -> float:
+    """The table's entry for the controller at ``lookahead``, or its entry without one (the paper gives DPC's and
+    RLC's times, and OPT's and RBC's, for no K); NaN for neither."""
+    row = table.get((controller, lookahead)) or table.get((controller, None)) or {}
     return row.get(program, float("nan"))

@@ -10,9 +10,10 @@ import numpy as np
 import pandas as pd
 
 from lbcx.reports.compare import daily_costs, find_cell, paper_claims, table_comparisons, table_wins
-from lbcx.reports.paper import TEST_S, TRAIN_S
+from lbcx.reports.facts import ControllerFacts
+from lbcx.reports.paper import paper_test_s, paper_train_s
 from lbcx.reports.runs import markdown, metric, table_rel_error
-from lbcx.tracking.plots import K_FREE, PROGRAMS
+from lbcx.tracking.plots import PROGRAMS
 
 
 def paper_grid() -> dict[str, list[int]]:
@@ -26,10 +27,10 @@ def paper_grid() -> dict[str, list[int]]:
 
 def table_time(runs: pd.DataFrame) -> pd.DataFrame:
     """Table 2: train and test time per controller and lookahead, ours beside the paper's (one row per
-    K-free controller, with no lookahead)."""
+    controller that does not use the lookahead, with none)."""
     rows = []
     for (ctrl, k), grp in runs.groupby(["controller", "lookahead"], dropna=False):
-        key = (ctrl, None if ctrl in K_FREE or ctrl in ("dpc", "rlc") else int(k))
+        key = None if pd.isna(k) else int(k)
         row: dict[str, object] = {"controller": ctrl, "lookahead": k}
         for prog in PROGRAMS:
             r = grp[grp["program"] == prog]
@@ -37,8 +38,8 @@ def table_time(runs: pd.DataFrame) -> pd.DataFrame:
             test = metric(r, "test/time_per_day_s")
             row[f"{prog}_train_s"] = float(train.mean()) if len(r) else np.nan
             row[f"{prog}_test_s"] = float(test.mean()) if len(r) else np.nan
-            row[f"{prog}_paper_train_s"] = TRAIN_S.get(key, {}).get(prog, np.nan)
-            row[f"{prog}_paper_test_s"] = TEST_S.get(key, {}).get(prog, np.nan)
+            row[f"{prog}_paper_train_s"] = paper_train_s(ctrl, key, prog)
+            row[f"{prog}_paper_test_s"] = paper_test_s(ctrl, key, prog)
         rows.append(row)
     out = pd.DataFrame(rows)
     if len(out):
@@ -55,16 +56,18 @@ def table_best(rel: pd.DataFrame) -> pd.DataFrame:
 
 def missing_runs(runs: pd.DataFrame, grid: dict[str, list[int]] | None = None) -> list[str]:
     """The grid's cells (default the paper's) that ``runs`` has no run for, as ``program/controller/K=k``.
-    A K-free controller's cells are filled by any run of it in the program, whatever its K."""
+    The cells of a controller that does not use the lookahead are filled by any run of it in the program,
+    whatever its K."""
     grid = paper_grid() if grid is None else grid
-    have = {(p, c, None if c in K_FREE else int(k)) for p, c, k in
+    facts = ControllerFacts.of_runs(runs)
+    have = {(p, c, None if pd.isna(k) else int(k)) for p, c, k in
             zip(runs.get("program", []), runs.get("controller", []), runs.get("lookahead", []), strict=True)}
     return [f"{p}/{c}/K={k}" for p in PROGRAMS for c, ks in grid.items() for k in ks
-            if (p, c, None if c in K_FREE else k) not in have]
+            if (p, c, k if facts[c].uses_lookahead else None) not in have]
 
 
 def _write(df: pd.DataFrame, out: Path, stem: str) -> list[str]:
-    """``stem.csv`` and ``stem.md``; no lookahead (K-free controllers) is an empty field in the CSV, "-" in the
+    """``stem.csv`` and ``stem.md``; no lookahead (a controller that uses none) is an empty field in the CSV, "-" in the
     Markdown; other missing values blank.  The runs' ``store`` is said once, in ``index.md``, not on every row."""
     df = df.drop(columns="store", errors="ignore")
     df.to_csv(out / f"{stem}.csv", index=False)

@@ -29,7 +29,8 @@ import numpy as np
 import pandas as pd
 
 from lbcx.reports.compare import Cell, cell_label, compare, daily_costs, find_cell, hottest_fifth
-from lbcx.reports.runs import kind_of, markdown, table_rel_error
+from lbcx.reports.facts import kind_of
+from lbcx.reports.runs import markdown, table_rel_error
 from lbcx.reports.stats import fmt, seed_interval
 from lbcx.tracking.plots import LINESTYLES, MARKERS, ORDER, PROGRAMS, headless, legend_below, palette, save
 

@@ -21,8 +21,8 @@ import mlflow
 import numpy as np
 import pandas as pd
 
+from lbcx.reports.facts import run_facts
 from lbcx.reports.stats import fmt, seed_interval
-from lbcx.tracking.plots import K_FREE
 
 
 @contextlib.contextmanager
@@ -44,7 +44,8 @@ def check_store(store: str, option: str = "--store") -> None:
 
 def finished_runs(store: str) -> tuple[pd.DataFrame, list[str]]:
     """Every FINISHED run of the ``lbcx-*`` experiments, newest first, with columns ``controller``,
-    ``program``, ``lookahead`` (<NA> for the ``K_FREE`` controllers), ``seed`` and ``store`` (where its
+    ``program``, ``lookahead`` (<NA> for a controller whose class does not use one, :mod:`lbcx.reports.facts`),
+    ``seed`` and ``store`` (where its
     metric histories and artifacts are fetched from: :func:`artifact`); learner runs that chose their
     checkpoint on the test days are left out, and the note naming them returned.  MLflow's tracking URI
     is left as it was."""
@@ -57,7 +58,8 @@ def finished_runs(store: str) -> tuple[pd.DataFrame, list[str]]:
         return runs, []
     runs = runs.rename(columns={"tags.controller": "controller", "tags.program": "program"})
     runs, left_out = _without_test_selected(runs)
-    runs["lookahead"] = runs["tags.lookahead"].astype(int).astype("Int64").mask(runs["controller"].isin(K_FREE))
+    k_free = pd.Series([not f.uses_lookahead for f in run_facts(runs)], index=runs.index)
+    runs["lookahead"] = runs["tags.lookahead"].astype(int).astype("Int64").mask(k_free)
     runs["seed"] = runs["tags.seed"].fillna(0).astype(int) if "tags.seed" in runs else 0
     runs["store"] = store
     return runs, left_out
@@ -76,7 +78,7 @@ def load_runs(store: str) -> pd.DataFrame:
     be (``runs.attrs["left_out"]``), rather than mixed into its tables; so are the runs under a
     robustness condition (:func:`load_condition_runs` has those).
 
-    Column ``lookahead`` is <NA> for the ``K_FREE`` controllers: each is one cell per setting, its
+    Column ``lookahead`` is <NA> for the controllers that do not use one: each is one cell per setting, its
     newest run, whatever K it was launched with (tag ``lookahead``: OPT computed as the baseline of
     ``python run.py`` carries the default K=12, parallel jobs of a grid may each have computed one).
     """
@@ -137,25 +139,20 @@ def load_condition_runs(store: str) -> pd.DataFrame:
     return out
 
 
-#: Controllers whose runs do not depend on the model they are given (OPT plans on the plant itself).
-MODEL_FREE = ("opt", "rbc", "replay", "constant")
 #: The trainer keys of domain randomisation (lbcx.learning.trainers.DPCTrainer): a run with one > 0 is its own cell.
 RANDOMIZE = ("trainer.randomize_dynamics", "trainer.randomize_gains", "trainer.randomize_T0_k")
 
 
 def variant(runs: pd.DataFrame) -> pd.Series:
     """What makes a run its own cell beside the controller's name: ``+dr`` for a learner trained with domain
-    randomisation, ``@<model>`` for a controller given a model other than the exact one (``model`` group)."""
+    randomisation, ``@<model>`` for a controller given a model other than the exact one (``model`` group) that
+    needs one (not ``model_free``: OPT plans on the plant itself)."""
     dr = pd.concat([pd.to_numeric(_param(runs, k, "0"), errors="coerce").fillna(0) > 0 for k in RANDOMIZE], axis=1)
     model = _param(runs, "model.name", "exact")
-    by_model = ~runs["controller"].isin(MODEL_FREE) & (model != "exact")
+    needs_model = pd.Series([not f.model_free for f in run_facts(runs)], index=runs.index)
+    by_model = needs_model & (model != "exact")
     return (pd.Series(np.where(dr.any(axis=1), "+dr", ""), index=runs.index)
             + pd.Series(np.where(by_model, "@" + model, ""), index=runs.index))
-
-
-def kind_of(controller: str) -> str:
-    """The controller of a name with its ``variant``: ``mpc@identified`` is MPC, ``dpc+dr`` DPC."""
-    return controller.split("@")[0].split("+")[0]
 
 
 def _one_setting(runs: pd.DataFrame, by: list[str]) -> tuple[pd.DataFrame, list[str]]:
