@@ -14,12 +14,12 @@ from omegaconf import OmegaConf
 
 from lbcx.config import CONF_DIR
 from lbcx.reports import robustness
-from lbcx.reports.facts import kind_of
+from lbcx.reports.facts import TARGET, ControllerFacts, kind_of
 from lbcx.reports.figures import figures
 from lbcx.reports.paper_tables import missing_runs, table_wall_time, tables
 from lbcx.reports.report import report, results
 from lbcx.reports.runs import load_condition_runs, load_runs
-from lbcx.tracking.plots import palette
+from lbcx.reports.style import palette
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -110,6 +110,11 @@ def test_smoke_grid_then_report(tmp_path):
     assert "tou/mpc/K=3" not in missing_runs(load_runs(store))
 
 
+def _target(controller: str) -> str:
+    """The class a built-in controller's YAML names (what a run logs as ``controller._target_``)."""
+    return OmegaConf.load(CONF_DIR / "controller" / f"{controller}.yaml")._target_
+
+
 def _fake_run(program: str, controller: str, lookahead: int, key: str, cost: float, rel: float = 0.0,
               artifacts: Path | None = None, seed: int = 0, tags: dict | None = None,
               metrics: dict | None = None) -> str:
@@ -119,7 +124,7 @@ def _fake_run(program: str, controller: str, lookahead: int, key: str, cost: flo
     with mlflow.start_run() as r:
         mlflow.set_tags({"controller": controller, "program": program, "lookahead": lookahead, "baseline_key": key,
                          "seed": seed, **(tags or {})})
-        mlflow.log_param("controller._target_", OmegaConf.load(CONF_DIR / "controller" / f"{controller}.yaml")._target_)
+        mlflow.log_param("controller._target_", _target(controller))
         mlflow.log_metrics({"test/cost_mean": cost, "test/rel_error_vs_opt": rel, **(metrics or {})})
         if artifacts is not None:
             mlflow.log_artifacts(str(artifacts))
@@ -554,7 +559,9 @@ def test_robustness_figure_colours_each_kind_alike_and_tells_its_variants_apart(
              "cell": f"{c}-{k}", "regret": 0.05, "low": 0.04, "high": 0.06}
             for fam, sev, cond in (("perfect", 0.0, "perfect"), ("sensors", 0.05, "mismatch_mid + sensors 0.2 K"))
             for c, k in cells.items()]
-    fig = robustness.fig_regret(pd.DataFrame(rows), "sensors")
+    facts = ControllerFacts.of_runs(pd.DataFrame({"controller": list(cells)}).assign(
+        **{TARGET: lambda d: [_target(kind_of(c)) for c in d["controller"]]}))
+    fig = robustness.fig_regret(pd.DataFrame(rows), "sensors", facts)
     ax = fig.axes[0]
     looks = {}
     for handle, text in zip(*ax.get_legend_handles_labels(), strict=True):
@@ -562,7 +569,8 @@ def test_robustness_figure_colours_each_kind_alike_and_tells_its_variants_apart(
         looks[text] = (line.get_color(), line.get_marker(), str(line.get_linestyle()))
     assert set(looks) == {f"{c}-{k}" for c, k in cells.items()}
     assert len(set(looks.values())) == len(cells), looks
-    colours = palette(["mpc", "mpcc", "mpccl", "dpc", "rlc"])
+    colours = palette(["mpc", "mpcc", "mpccl", "dpc", "rlc"], facts)
+    assert colours == {"mpc": "C4", "mpcc": "C5", "mpccl": "C6", "dpc": "C7", "rlc": "C8"}  # their classes'
     for cell, (colour, _, _) in looks.items():
         assert colour == colours[kind_of(cell.rsplit("-", 1)[0])], cell
     labels = [t.get_text() for t in ax.get_legend().get_texts()]

@@ -14,9 +14,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from lbcx.reports.runs import artifact
+from lbcx.reports.runs import PROGRAMS, artifact
 from lbcx.reports.stats import fmt, paired_interval, wins
-from lbcx.tracking.plots import PROGRAMS
 
 log = logging.getLogger(__name__)
 

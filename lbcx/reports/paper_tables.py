@@ -12,8 +12,7 @@ import pandas as pd
 from lbcx.reports.compare import daily_costs, find_cell, paper_claims, table_comparisons, table_wins
 from lbcx.reports.facts import ControllerFacts
 from lbcx.reports.paper import paper_test_s, paper_train_s
-from lbcx.reports.runs import markdown, metric, table_rel_error
-from lbcx.tracking.plots import PROGRAMS
+from lbcx.reports.runs import PROGRAMS, markdown, metric, table_rel_error
 
 
 def paper_grid() -> dict[str, list[int]]:

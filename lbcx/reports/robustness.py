@@ -29,10 +29,11 @@ import numpy as np
 import pandas as pd
 
 from lbcx.reports.compare import Cell, cell_label, compare, daily_costs, find_cell, hottest_fifth
-from lbcx.reports.facts import kind_of
-from lbcx.reports.runs import markdown, table_rel_error
+from lbcx.reports.facts import ControllerFacts, kind_of
+from lbcx.reports.runs import PROGRAMS, markdown, table_rel_error
 from lbcx.reports.stats import fmt, seed_interval
-from lbcx.tracking.plots import LINESTYLES, MARKERS, ORDER, PROGRAMS, headless, legend_below, palette, save
+from lbcx.reports.style import LINESTYLES, MARKERS, palette
+from lbcx.tracking.plots import headless, legend_below, save
 
 #: The pseudo-condition of the perfect condition's runs scored on the hottest fifth of their test days.
 HOTTEST = "perfect, hottest fifth"
@@ -164,26 +165,25 @@ def _family_order(col: pd.Series) -> pd.Series:
     return col.map(lambda f: order.index(f) if f in order else len(order)) if col.name == "family" else col
 
 
-def _cell_order(cells: pd.DataFrame) -> list[tuple[str, str]]:
-    """(program, cell) by program, then controller kind in the figures' order, the plain cell of a kind
-    before its variants."""
-    key = {c: (ORDER.index(kind_of(c)) if kind_of(c) in ORDER else len(ORDER), c != kind_of(c))
-           for c in cells["controller"]}
+def _cell_order(cells: pd.DataFrame, facts: ControllerFacts) -> list[tuple[str, str]]:
+    """(program, cell) by program, then controller kind in the figures' order (its class's ``order``), the
+    plain cell of a kind before its variants."""
+    key = {c: (facts[c].order, c != kind_of(c)) for c in cells["controller"]}
     return sorted(set(zip(cells["program"], cells["cell"], strict=True)),
                   key=lambda pc: (PROGRAMS.index(pc[0]) if pc[0] in PROGRAMS else 9,
                                   key[cells.loc[cells["cell"] == pc[1], "controller"].iloc[0]], pc[1]))
 
 
-def table_by_condition(regret: pd.DataFrame, families: tuple[str, ...]) -> pd.DataFrame:
+def table_by_condition(regret: pd.DataFrame, families: tuple[str, ...], facts: ControllerFacts) -> pd.DataFrame:
     """One row per (program, cell), one column per condition of ``families`` (and perfect) in order of
-    severity: ``regret [low, high]`` over the test days."""
+    severity: ``regret [low, high]`` over the test days; the cells in the figures' order."""
     d = regret[regret["family"].isin(("perfect", *families))]
     if d.empty:
         return pd.DataFrame()
     conds = list(d.sort_values(["family", "severity"], key=_family_order)["condition"].drop_duplicates())
     wide = d.pivot_table(index=["program", "cell"], columns="condition", values="regret (95% CI over days)",
                          aggfunc="first")
-    cells = pd.MultiIndex.from_tuples(_cell_order(d), names=["program", "cell"])
+    cells = pd.MultiIndex.from_tuples(_cell_order(d, facts), names=["program", "cell"])
     return wide.reindex(index=cells, columns=conds).fillna("-").reset_index()
 
 
@@ -262,9 +262,9 @@ def _points(rise: float) -> str:
     return f"{rise * 100:+.1f} points"
 
 
-def fig_regret(regret: pd.DataFrame, family: str):
+def fig_regret(regret: pd.DataFrame, family: str, facts: ControllerFacts):
     """Regret against the conditions of ``family`` (perfect first, in order of severity), a line per cell
-    with its 95% interval over the test days, a panel per program."""
+    with its 95% interval over the test days, a panel per program; each kind in its class's colour."""
     import matplotlib.pyplot as plt
 
     d = regret[regret["family"].isin(("perfect", family))]
@@ -275,10 +275,10 @@ def fig_regret(regret: pd.DataFrame, family: str):
     # A controller's colour is its kind's in every figure (mpc@identified is MPC's); each variant of a
     # kind (model source, randomised training) takes its own marker and line style.
     kind = {c: kind_of(c) for c in d["controller"]}
-    colours = palette(sorted(set(kind.values())))
+    colours = palette(sorted(set(kind.values())), facts)
     fig, axes = plt.subplots(1, len(progs), figsize=(6.5 * len(progs), 4.8), squeeze=False)
     for ax, prog in zip(axes[0], progs, strict=True):
-        cells = [c for p, c in _cell_order(d) if p == prog]
+        cells = [c for p, c in _cell_order(d, facts) if p == prog]
         seen: dict[str, int] = {}
         for i, cell in enumerate(cells):
             r = d[(d["program"] == prog) & (d["cell"] == cell)].set_index("condition").reindex(conds)
@@ -329,7 +329,8 @@ def section(runs: pd.DataFrame, out) -> list[str]:
     if regret.empty:
         return []
     changes = ranking_changes(regret, scored)
-    tables = {f"robustness_{family}": table_by_condition(regret, (family,))
+    facts = ControllerFacts.of_runs(runs)
+    tables = {f"robustness_{family}": table_by_condition(regret, (family,), facts)
               for family in (*AXES, "climate") if regret["family"].eq(family).any()}
     tables |= {"robustness_ranking": changes, "robustness_regret": regret}
     names = []
@@ -343,7 +344,7 @@ def section(runs: pd.DataFrame, out) -> list[str]:
     names.append("robustness_findings.md")
     headless()
     for family in AXES:
-        fig = fig_regret(regret, family)
+        fig = fig_regret(regret, family, facts)
         if fig is not None:
             save(fig, out / f"fig_robust_{family}.png")
             names.append(f"fig_robust_{family}.png")

@@ -24,6 +24,9 @@ import pandas as pd
 from lbcx.reports.facts import run_facts
 from lbcx.reports.stats import fmt, seed_interval
 
+#: The DR programs, in the order the reports show them.
+PROGRAMS = ("tou", "rtp", "pc")
+
 
 @contextlib.contextmanager
 def _reading(store: str) -> Iterator[None]:
