@@ -10,11 +10,16 @@ import matplotlib.pyplot as plt
 import mlflow
 import pandas as pd
 import pytest
+from omegaconf import OmegaConf
 
-from lbcx.cli.reports import figures, missing_runs, report, results, table_wall_time, tables
+from lbcx.config import CONF_DIR
 from lbcx.reports import robustness
-from lbcx.reports.runs import kind_of, load_condition_runs, load_runs
-from lbcx.tracking.plots import palette
+from lbcx.reports.facts import TARGET, ControllerFacts, kind_of
+from lbcx.reports.figures import figures
+from lbcx.reports.paper_tables import missing_runs, table_wall_time, tables
+from lbcx.reports.report import report, results
+from lbcx.reports.runs import load_condition_runs, load_runs
+from lbcx.reports.style import palette
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -105,14 +110,21 @@ def test_smoke_grid_then_report(tmp_path):
     assert "tou/mpc/K=3" not in missing_runs(load_runs(store))
 
 
+def _target(controller: str) -> str:
+    """The class a built-in controller's YAML names (what a run logs as ``controller._target_``)."""
+    return OmegaConf.load(CONF_DIR / "controller" / f"{controller}.yaml")._target_
+
+
 def _fake_run(program: str, controller: str, lookahead: int, key: str, cost: float, rel: float = 0.0,
               artifacts: Path | None = None, seed: int = 0, tags: dict | None = None,
               metrics: dict | None = None) -> str:
-    """A FINISHED run as run() logs it: tags, test metrics and, given a folder, its artifacts."""
+    """A FINISHED run as run() logs it: tags, its controller's class (the param ``controller._target_``, from
+    the controller's YAML), test metrics and, given a folder, its artifacts."""
     mlflow.set_experiment(f"lbcx-{program}")
     with mlflow.start_run() as r:
         mlflow.set_tags({"controller": controller, "program": program, "lookahead": lookahead, "baseline_key": key,
                          "seed": seed, **(tags or {})})
+        mlflow.log_param("controller._target_", _target(controller))
         mlflow.log_metrics({"test/cost_mean": cost, "test/rel_error_vs_opt": rel, **(metrics or {})})
         if artifacts is not None:
             mlflow.log_artifacts(str(artifacts))
@@ -392,8 +404,6 @@ def _daily(folder: Path, costs, temps=30.0) -> Path:
 def test_tables_carry_intervals_over_seeds_and_paired_days(tmp_path, monkeypatch):
     """Three DPC seeds: mean and Student's t interval of their errors; DPC against OPT and MPC paired on
     the same days; wins per day; the paper's DPC-3 claim checked from the store alone."""
-    from lbcx.cli.reports import tables
-
     monkeypatch.chdir(tmp_path)  # the fake runs' artifacts (mlruns/) land here
     store = f"sqlite:///{tmp_path}/mlflow.db"
     mlflow.set_tracking_uri(store)
@@ -549,7 +559,9 @@ def test_robustness_figure_colours_each_kind_alike_and_tells_its_variants_apart(
              "cell": f"{c}-{k}", "regret": 0.05, "low": 0.04, "high": 0.06}
             for fam, sev, cond in (("perfect", 0.0, "perfect"), ("sensors", 0.05, "mismatch_mid + sensors 0.2 K"))
             for c, k in cells.items()]
-    fig = robustness.fig_regret(pd.DataFrame(rows), "sensors")
+    facts = ControllerFacts.of_runs(pd.DataFrame({"controller": list(cells)}).assign(
+        **{TARGET: lambda d: [_target(kind_of(c)) for c in d["controller"]]}))
+    fig = robustness.fig_regret(pd.DataFrame(rows), "sensors", facts)
     ax = fig.axes[0]
     looks = {}
     for handle, text in zip(*ax.get_legend_handles_labels(), strict=True):
@@ -557,7 +569,8 @@ def test_robustness_figure_colours_each_kind_alike_and_tells_its_variants_apart(
         looks[text] = (line.get_color(), line.get_marker(), str(line.get_linestyle()))
     assert set(looks) == {f"{c}-{k}" for c, k in cells.items()}
     assert len(set(looks.values())) == len(cells), looks
-    colours = palette(["mpc", "mpcc", "mpccl", "dpc", "rlc"])
+    colours = palette(["mpc", "mpcc", "mpccl", "dpc", "rlc"], facts)
+    assert colours == {"mpc": "C4", "mpcc": "C5", "mpccl": "C6", "dpc": "C7", "rlc": "C8"}  # their classes'
     for cell, (colour, _, _) in looks.items():
         assert colour == colours[kind_of(cell.rsplit("-", 1)[0])], cell
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
@@ -661,7 +674,8 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
     assert f"from the store `{store}`: {paper} runs at commit `unknown` ({paper})" in text
     assert f"robustness section from the store `{store}`: {len(runs)} runs at commit `unknown` ({len(runs)})" in text
     # make results reads each store once: the runs it has loaded are the ones the report is written from.
-    import lbcx.cli.reports as reports
+    import lbcx.reports.report as pages
+    from lbcx.cli.reports import main
 
     calls = []
 
@@ -670,7 +684,7 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
         monkeypatch.setattr(owner, name, lambda *a, **k: (calls.append(name), call(*a, **k))[1])
 
     for name in ("load_runs", "load_condition_runs"):
-        counted(reports, name)
+        counted(pages, name)
     counted(mlflow, "search_runs")  # each store's runs searched once
-    reports.main(["results", "--store", store, "--robust-store", store, "--out", str(tmp_path / "pub")])
+    main(["results", "--store", store, "--robust-store", store, "--out", str(tmp_path / "pub")])
     assert sorted(calls) == ["load_condition_runs", "load_runs", "search_runs", "search_runs"]
