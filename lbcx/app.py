@@ -42,6 +42,7 @@ from lbcx.loop.metrics import daily_kpis, solver_metrics
 from lbcx.loop.simulate import Rollout, simulate
 from lbcx.resources import memory
 from lbcx.resources.threads import use_threads
+from lbcx.tracking import contract
 from lbcx.tracking.plots import fig_hottest_day, headless, save
 
 log = logging.getLogger(__name__)
@@ -298,6 +299,9 @@ def make_run(exp: Experiment, job: Job, ref: float | None) -> dict[str, Any]:
         log_results(job, controller, rollout, daily, means, rel, trained, readings)
         if exp.identified is not None:
             log_identified(exp.identified)
+        logged = contract.of(controller, Facts.of(controller).learner, "train/peak_rss_gb" in trained, bool(ref))
+        if gaps := contract.missing(run_id, logged):
+            log.warning("%s logged no %s (README, 'What a run logs')", job.run_name, ", ".join(gaps))
     return summary(run_id, exp.cfg, job, rel, means)
 
 
