@@ -53,8 +53,7 @@ def test_wall_time_counts_overlapping_runs_once_and_skips_pauses():
 
 
 @pytest.mark.slow
-def test_smoke_grid_then_report(tmp_path):
-    store = f"sqlite:///{tmp_path}/mlflow.db"
+def test_smoke_grid_then_report(store, tmp_path):
     cmd = [sys.executable, str(ROOT / "run.py"), "-m", "+experiment=smoke", "progress=false",
            f"mlflow.tracking_uri={store}", f"hydra.sweep.dir={tmp_path}/sweep", "hydra.launcher.n_jobs=2"]
     out = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=1200)
@@ -131,8 +130,7 @@ def _fake_run(program: str, controller: str, lookahead: int, key: str, cost: flo
     return r.info.run_id
 
 
-def test_report_keeps_one_setting_per_program_and_names_the_rest(tmp_path, capsys):
-    store = f"sqlite:///{tmp_path}/mlflow.db"
+def test_report_keeps_one_setting_per_program_and_names_the_rest(store, tmp_path, capsys):
     mlflow.set_tracking_uri(store)
     grid = [_fake_run("tou", c, k, "greensboro", 800.0 + k) for c, k in (("opt", 12), ("rbc", 12), ("mpc", 3))]
     # A side run on another site, newer, with the OPT baseline run() computes for it first: not the grid's.
@@ -162,9 +160,8 @@ def test_report_keeps_one_setting_per_program_and_names_the_rest(tmp_path, capsy
     assert not (tmp_path / "r").exists()
 
 
-def test_default_run_alone_is_reported_with_its_opt_and_nothing_it_has_is_missing(tmp_path):
+def test_default_run_alone_is_reported_with_its_opt_and_nothing_it_has_is_missing(store, tmp_path):
     # `python run.py`: RBC at the default K=12 with the OPT baseline it computes first, also tagged K=12.
-    store = f"sqlite:///{tmp_path}/mlflow.db"
     mlflow.set_tracking_uri(store)
     ids = [_fake_run("tou", "opt", 12, "month", 830.0), _fake_run("tou", "rbc", 12, "month", 907.0, rel=0.09)]
     runs = load_runs(store)
@@ -178,8 +175,7 @@ def test_default_run_alone_is_reported_with_its_opt_and_nothing_it_has_is_missin
     assert "- tou/opt/K=3" not in text and "- tou/rbc/K=3" not in text
 
 
-def test_k_free_controllers_are_one_cell_per_setting(tmp_path):
-    store = f"sqlite:///{tmp_path}/mlflow.db"
+def test_k_free_controllers_are_one_cell_per_setting(store, tmp_path):
     mlflow.set_tracking_uri(store)
     month = [_fake_run("tou", c, 12, "month", 830.0 + i) for i, c in enumerate(("opt", "rbc", "mpc"))]
     month_opt3 = _fake_run("tou", "opt", 3, "month", 830.0)  # the same OPT again, launched at another K
@@ -193,8 +189,7 @@ def test_k_free_controllers_are_one_cell_per_setting(tmp_path):
                                       f"cells of baseline_key month: {short[2]}, {short[1]}, {short[0]}"]
 
 
-def test_tables_give_k_free_controllers_no_lookahead(tmp_path):
-    store = f"sqlite:///{tmp_path}/mlflow.db"
+def test_tables_give_k_free_controllers_no_lookahead(store, tmp_path):
     mlflow.set_tracking_uri(store)
     for prog, k in (("tou", 12), ("rtp", 3)):
         _fake_run(prog, "opt", k, prog, 800.0)
@@ -243,8 +238,7 @@ def _legends_clear_of_data(fig) -> list[str]:
     return bad
 
 
-def test_fig7_shows_and_names_every_controller(tmp_path, monkeypatch):
-    store = f"sqlite:///{tmp_path}/mlflow.db"
+def test_fig7_shows_and_names_every_controller(store, tmp_path, monkeypatch):
     mlflow.set_tracking_uri(store)
     _fake_run("tou", "opt", 3, "s", 800.0)
     _fake_run("tou", "rbc", 3, "s", 1200.0, rel=0.5)
@@ -268,9 +262,8 @@ def test_fig7_shows_and_names_every_controller(tmp_path, monkeypatch):
     assert _legends_clear_of_data(fig) == []
 
 
-def test_fig8_stays_readable_when_rbc_is_far_off_on_pc(tmp_path, monkeypatch):
+def test_fig8_stays_readable_when_rbc_is_far_off_on_pc(store, tmp_path, monkeypatch):
     """RBC at +800% on PC beside DPC's +2%: Figure 8's bars on a symmetric log axis, each bar its cell's value."""
-    store = f"sqlite:///{tmp_path}/mlflow.db"
     mlflow.set_tracking_uri(store)
     _fake_run("pc", "opt", 3, "s", 100.0)
     _fake_run("pc", "rbc", 3, "s", 900.0, rel=8.0)
@@ -284,11 +277,10 @@ def test_fig8_stays_readable_when_rbc_is_far_off_on_pc(tmp_path, monkeypatch):
     assert {t.get_text() for t in ax.texts} >= {"+2.0%", "+800.0%"}  # each bar's value written on it
 
 
-def test_fig12_draws_opt_rbc_and_each_kinds_best_lookahead_per_test_day(tmp_path, monkeypatch):
+def test_fig12_draws_opt_rbc_and_each_kinds_best_lookahead_per_test_day(store, tmp_path, monkeypatch):
     """MPC at K=3 and K=6 (the better): Figure 12 draws OPT, RBC, MPC-6 and DPC-3, one line each over the test
     days, on a log axis, and the days' outdoor temperature below."""
     monkeypatch.chdir(tmp_path)  # the fake runs' artifacts (mlruns/) land here
-    store = f"sqlite:///{tmp_path}/mlflow.db"
     mlflow.set_tracking_uri(store)
     dates, temps = ["2017-08-01", "2017-08-02", "2017-08-03"], [24.0, 29.0, 23.0]
     for c, k, costs, tags in (("opt", 3, [100, 300, 90], {}), ("rbc", 3, [400, 9000, 300], {}),
@@ -312,10 +304,9 @@ def test_fig12_draws_opt_rbc_and_each_kinds_best_lookahead_per_test_day(tmp_path
     assert _legends_clear_of_data(saved["fig12_pc_daily_cost.png"]) == []
 
 
-def test_learning_curves_colour_each_learner_alike_in_every_panel(tmp_path, monkeypatch):
+def test_learning_curves_colour_each_learner_alike_in_every_panel(store, tmp_path, monkeypatch):
     """TOU has RLC, MPC-CL and DPC, PC only MPC-CL and DPC: each learner keeps one colour across the panels
     (seaborn alone colours by order of appearance: each panel's first learner would take the same colour)."""
-    store = f"sqlite:///{tmp_path}/mlflow.db"
     mlflow.set_tracking_uri(store)
     for prog, learners in (("tou", ("rlc", "mpccl", "dpc")), ("pc", ("dpc", "mpccl"))):
         _fake_run(prog, "opt", 3, "s", 800.0)
@@ -338,10 +329,9 @@ def test_learning_curves_colour_each_learner_alike_in_every_panel(tmp_path, monk
     assert len({next(iter(c)) for c in colours.values()}) == 3
 
 
-def test_fig7_stays_readable_when_one_controller_is_far_off(tmp_path, monkeypatch):
+def test_fig7_stays_readable_when_one_controller_is_far_off(store, tmp_path, monkeypatch):
     """Two RLC seeds at +200% and +230% beside DPC's +2% and +3%: each seed a dot beside its cell's mean, no
     t band (over two seeds it spans the figure), and a symmetric log axis so DPC is not flattened onto 0."""
-    store = f"sqlite:///{tmp_path}/mlflow.db"
     mlflow.set_tracking_uri(store)
     _fake_run("tou", "opt", 3, "s", 800.0)
     for seed, (rlc, dpc) in enumerate(((2.0, 0.02), (2.3, 0.03))):
@@ -376,8 +366,7 @@ def _day_artifacts(folder: Path, limit: bool) -> Path:
     return folder
 
 
-def test_hottest_day_legends_leave_the_data_clear_and_name_every_line(tmp_path, monkeypatch):
-    store = f"sqlite:///{tmp_path}/mlflow.db"
+def test_hottest_day_legends_leave_the_data_clear_and_name_every_line(store, tmp_path, monkeypatch):
     mlflow.set_tracking_uri(store)
     mlflow.create_experiment("lbcx-pc", artifact_location=(tmp_path / "artifacts").as_uri())
     _fake_run("pc", "opt", 3, "s", 10.0, artifacts=_day_artifacts(tmp_path / "opt", limit=True))
@@ -401,11 +390,10 @@ def _daily(folder: Path, costs, temps=30.0) -> Path:
     return folder
 
 
-def test_tables_carry_intervals_over_seeds_and_paired_days(tmp_path, monkeypatch):
+def test_tables_carry_intervals_over_seeds_and_paired_days(store, tmp_path, monkeypatch):
     """Three DPC seeds: mean and Student's t interval of their errors; DPC against OPT and MPC paired on
     the same days; wins per day; the paper's DPC-3 claim checked from the store alone."""
     monkeypatch.chdir(tmp_path)  # the fake runs' artifacts (mlruns/) land here
-    store = f"sqlite:///{tmp_path}/mlflow.db"
     mlflow.set_tracking_uri(store)
     opt = [800.0, 900.0, 1000.0, 1100.0, 1200.0]
     _fake_run("tou", "opt", 12, "k", 1000.0, 0.0, _daily(tmp_path / "opt", opt))
@@ -447,11 +435,10 @@ def test_tables_carry_intervals_over_seeds_and_paired_days(tmp_path, monkeypatch
     assert "0.0200 [-0.0048, 0.0448]" in (tmp_path / "out" / "rel_error.md").read_text()
 
 
-def test_claims_check_rlc_and_the_best_of_each_kind(tmp_path, monkeypatch):
+def test_claims_check_rlc_and_the_best_of_each_kind(store, tmp_path, monkeypatch):
     """Every kind on TOU, each dearer than OPT by its own ratio on every day: RLC-3 at +6% is within the
     paper's 10% and below MPC-3 and MPC-C-3; DPC is the best kind; RTP has no runs: not enough runs."""
     monkeypatch.chdir(tmp_path)
-    store = f"sqlite:///{tmp_path}/mlflow.db"
     mlflow.set_tracking_uri(store)
     opt = [800.0, 900.0, 1000.0, 1100.0, 1200.0]
     _fake_run("tou", "opt", 3, "k", 1000.0, 0.0, _daily(tmp_path / "opt", opt))
@@ -473,10 +460,9 @@ def test_claims_check_rlc_and_the_best_of_each_kind(tmp_path, monkeypatch):
     assert verdict["DPC and MPC are the two best kinds on RTP (Figure 8)."] == "not enough runs"
 
 
-def test_runs_under_a_robustness_condition_stay_out_of_the_paper_tables(tmp_path, monkeypatch):
+def test_runs_under_a_robustness_condition_stay_out_of_the_paper_tables(store, tmp_path, monkeypatch):
     """A noisy-forecast MPC run shares the paper cell's baseline key; the tables keep the perfect one."""
     monkeypatch.chdir(tmp_path)
-    store = f"sqlite:///{tmp_path}/mlflow.db"
     mlflow.set_tracking_uri(store)
     _fake_run("tou", "opt", 12, "k", 800.0)
     paper = _fake_run("tou", "mpc", 3, "k", 850.0, 0.0625)
@@ -500,12 +486,11 @@ def _condition_run(tmp_path: Path, condition: str, controller: str, lookahead: i
     return run
 
 
-def test_robustness_section_regret_ranking_and_findings(tmp_path, monkeypatch):
+def test_robustness_section_regret_ranking_and_findings(store, tmp_path, monkeypatch):
     """MPC-48 beats RBC with perfect information (1% against 10% regret) but not under a noisy forecast
     (20%); under plant mismatch (its own OPT, another baseline key) it stays ahead.  The section's
     numbers, the swap, and the findings in words, from the store alone."""
     monkeypatch.chdir(tmp_path)
-    store = f"sqlite:///{tmp_path}/mlflow.db"
     mlflow.set_tracking_uri(store)
     opt = [800.0, 900.0, 1000.0, 1100.0, 1200.0]
     conditions = {"perfect": ("k", {}, 1.01),
@@ -580,11 +565,10 @@ def test_robustness_figure_colours_each_kind_alike_and_tells_its_variants_apart(
     plt.close(fig)
 
 
-def test_report_of_a_store_of_robustness_runs_alone_misses_no_paper_grid(tmp_path, monkeypatch):
+def test_report_of_a_store_of_robustness_runs_alone_misses_no_paper_grid(store, tmp_path, monkeypatch):
     """A store with runs under a plant-mismatch condition only (as a commissioning grid writes): the report
     says its runs are robustness runs, lists no paper grid as missing, and scores the condition."""
     monkeypatch.chdir(tmp_path)
-    store = f"sqlite:///{tmp_path}/mlflow.db"
     mlflow.set_tracking_uri(store)
     opt = [800.0, 900.0, 1000.0, 1100.0, 1200.0]
     params = {"plant.name": "perturbed", "plant.dynamics": "0.05", "plant.seed": "0"}
@@ -612,7 +596,7 @@ def test_report_of_a_store_of_robustness_runs_alone_misses_no_paper_grid(tmp_pat
     assert not (tmp_path / "t").exists()
 
 
-def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_path, monkeypatch):
+def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(store, tmp_path, monkeypatch):
     """mismatch_mid on two buildings (plant seeds 0 and 1, each with its own OPT): MPC-48's regret is 2%
     on one and 6% on the other, so 4% pooled over the building-days, with the t interval over the two
     buildings; DPC trained with domain randomisation and DPC on an identified model are cells of their own;
@@ -620,7 +604,6 @@ def test_robustness_pools_the_buildings_of_a_level_and_keeps_variants_apart(tmp_
     from lbcx.reports.stats import seed_interval
 
     monkeypatch.chdir(tmp_path)
-    store = f"sqlite:///{tmp_path}/mlflow.db"
     mlflow.set_tracking_uri(store)
     opt = [800.0, 900.0, 1000.0, 1100.0, 1200.0]
     for cond, params in {"perfect": {}, "mismatch_mid": {"plant.name": "perturbed", "plant.dynamics": "0.05"}}.items():
