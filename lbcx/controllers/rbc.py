@@ -25,6 +25,7 @@ from lbcx.controllers.base import ControllerBase
 from lbcx.inputs.programs import _minutes
 from lbcx.inputs.scenario import Observation, Scenario
 from lbcx.learning.trainers import RBCGridTrainer
+from lbcx.loop.simulate import simulate
 
 
 def setpoint_profile(setpoints: Sequence[Sequence[Any]], times: pd.DatetimeIndex) -> np.ndarray:
@@ -151,8 +152,6 @@ def grid_search(building: Building, train: Scenario, event_start: str, grid: RBC
     Reproducible: the grid is enumerated in a fixed order and ties keep the
     first candidate.
     """
-    from lbcx.loop.simulate import simulate  # local: the simulator imports controllers' base
-
     grid = grid or RBCGrid()
     rows = []
     combos = list(itertools.product(grid.precool_start, grid.precool_sp, grid.occupied_sp,
