@@ -9,26 +9,28 @@ The pipeline that runs an experiment is :func:`lbcx.app.run`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import partial
 from typing import Any
 
 import numpy as np
 import pandas as pd
-from hydra.utils import instantiate
+from hydra.utils import get_object, instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from lbcx.building.physics import Building
 from lbcx.config import CONF_DIR, ConfigError, validate
+from lbcx.controllers.base import Facts
 from lbcx.identify import Fit, Trajectories
 from lbcx.identify.protocol import Exact, Source
-from lbcx.inputs import GainsModel, Inputs, load_inputs, select_days
+from lbcx.inputs import DATA_PERIOD, GainsModel, Inputs, load_inputs, select_days
 from lbcx.inputs.forecast import PERFECT, Forecast
 from lbcx.inputs.programs import Program
 from lbcx.inputs.scenario import Scenario, make_scenario
 from lbcx.inputs.series import STEPS_PER_DAY
 from lbcx.loop.simulate import Rollout, simulate
-from lbcx.plants.rom import EXACT, RomPlant, Sensors
+from lbcx.plants.base import Plant
+from lbcx.plants.rom import EXACT, Nominal, Sensors
 
 #: The model source of an experiment built without one (the published model).
 EXACT_MODEL = Exact()
@@ -58,6 +60,8 @@ class Experiment:
     #: Where the model comes from (``conf/model``): it also runs the test days (``model=adaptive``
     #: re-identifies between them).
     source: Source = EXACT_MODEL
+    #: The ``plant`` group's variant: it makes the plant of a test (:meth:`test_plant`).
+    variant: Any = field(default_factory=Nominal)
 
     @property
     def test_site(self) -> Inputs:
@@ -82,9 +86,9 @@ class Experiment:
         return make_scenario(inputs, self.program, self.days[split], self.cfg.days.start_step,
                              self.cfg.days.n_steps, forecast=forecast)
 
-    def test_plant(self) -> RomPlant:
-        """The plant the test days run on: the simulated building read through the plant's sensors."""
-        return RomPlant(self.simulated, self.sensors)
+    def test_plant(self, sensors: Sensors | None = None) -> Plant:
+        """A plant for the days of a test: the ``plant`` group's, read through its sensors (or ``sensors``)."""
+        return self.variant.make(self.simulated, self.building, self.sensors if sensors is None else sensors)
 
     def controller(self, cfg: DictConfig | None = None) -> Any:
         """The controller on the model; an oracle (OPT, ``oracle = True``) on the plant it is the optimum of."""
@@ -131,18 +135,22 @@ def _disjoint(days: dict[str, list[pd.Timestamp]]) -> None:
 def build(cfg: DictConfig) -> Experiment:
     """Validate the config and load every input."""
     validate(cfg)
-    inputs = _site(cfg, cfg.data)
-    test_inputs = None if cfg.get("test_data") is None else _site(cfg, cfg.test_data)
-    program = instantiate(cfg.program)
-    days = {split: _days(cfg, split, test_inputs if split == "test" and test_inputs else inputs)
-            for split in ("train", "val", "test")}
-    _disjoint(days)
     try:
         forecast, plant, source = instantiate(cfg.forecast), instantiate(cfg.plant), instantiate(cfg.model)
     except Exception as err:  # hydra wraps the models' own ValueError
         raise ConfigError(str(err.__cause__ or err)) from err
+    if Facts.of(get_object(cfg.controller._target_)).delegates and not plant.own_controls:
+        raise ConfigError(f"controller={cfg.controller.name} hands every step to the building's own controls; "
+                          f"plant={plant.name} has none (plant=energyplus has)")
+    own = plant.site(DATA_PERIOD)  # a plant with inputs of its own (EnergyPlus): its gains and action box
+    inputs = _site(cfg, cfg.data, own)
+    test_inputs = None if cfg.get("test_data") is None else _site(cfg, cfg.test_data, own)
+    program = instantiate(cfg.program)
+    days = {split: _days(cfg, split, test_inputs if split == "test" and test_inputs else inputs)
+            for split in ("train", "val", "test")}
+    _disjoint(days)
     exp = Experiment(cfg, inputs, program, days, forecast, plant.building(inputs.building), test_inputs,
-                     plant.sensors)
+                     plant.sensors, variant=plant)
     model, fit = source.model(inputs.building, exp.simulated, partial(operate, exp))
     return replace(exp, model=None if model is inputs.building else model, identified=fit, source=source)
 
@@ -158,7 +166,7 @@ def operate(exp: Experiment, operator: str, n_days: int | None) -> Trajectories:
     controller = instantiate(root.operator, _partial_=True, _convert_="all")(building=exp.inputs.building)
     days = exp.days["train"][:n_days]
     sc = make_scenario(exp.inputs, exp.program, days, exp.cfg.days.start_step, exp.cfg.days.n_steps)
-    r = simulate(controller, sc, exp.simulated, exp.cfg.lookahead)
+    r = simulate(controller, sc, exp.test_plant(EXACT), exp.cfg.lookahead)  # the sensors' noise: sensed()
     return sensed(exp, r, f"{operator} on {len(days)} training days")
 
 
@@ -169,8 +177,13 @@ def sensed(exp: Experiment, r: Rollout, source: str) -> Trajectories:
     return Trajectories(tuple(d.strftime("%Y-%m-%d") for d in sc.days), T, r.u, sc.w[:, : sc.n_steps], source)
 
 
-def _site(cfg: DictConfig, data: DictConfig) -> Inputs:
-    """The published files and one site's weather and gains (``data`` or ``test_data``)."""
+def _site(cfg: DictConfig, data: DictConfig, own: tuple[Any, dict[str, Any]] | None = None) -> Inputs:
+    """The published files and one site's weather and gains (``data`` or ``test_data``); ``own``: a plant's
+    own exogenous file and action box (:meth:`lbcx.plants.energyplus.EnergyPlus.site`), which win."""
     gains = GainsModel(**OmegaConf.to_container(cfg.building.gains, resolve=True), tmy_file=data.tmy_file)
     params = OmegaConf.to_container(cfg.building.params, resolve=True)
-    return load_inputs(gains, data.exogenous_csv, params, data.dir, model_file=cfg.building.get("model"))
+    exogenous = data.exogenous_csv
+    if own is not None:
+        exogenous, box = own
+        params = {**params, **box}
+    return load_inputs(gains, exogenous, params, data.dir, DATA_PERIOD, model_file=cfg.building.get("model"))

@@ -22,8 +22,12 @@ from lbcx.inputs.fetch import DataError, cache_dir, fetch, file_sha256, load_mod
 from lbcx.inputs.series import STEPS_PER_DAY, load_comfort_band, load_exogenous, load_prices
 from lbcx.inputs.weather import GainsModel, cached_exogenous
 
-__all__ = ["STEPS_PER_DAY", "DataError", "GainsModel", "Inputs", "fetch", "load_inputs", "safe_unpickle",
+__all__ = ["DATA_PERIOD", "STEPS_PER_DAY", "DataError", "GainsModel", "Inputs", "fetch", "load_inputs", "safe_unpickle",
            "select_days"]
+
+
+#: The days the inputs cover: a day before the price file (``forecast=persistence``) to its end.
+DATA_PERIOD = ("2020-06-30", "2020-09-01")
 
 
 @dataclass(frozen=True)
@@ -45,7 +49,7 @@ def load_inputs(
     exogenous_csv: str | os.PathLike | None = None,
     building_overrides: Mapping[str, Any] | None = None,
     data_dir: str | os.PathLike | None = None,
-    period: tuple[str, str] = ("2020-06-30", "2020-09-01"),
+    period: tuple[str, str] = DATA_PERIOD,
     model_file: str | os.PathLike | None = None,
 ) -> Inputs:
     """Load the building, prices, band and exogenous inputs.

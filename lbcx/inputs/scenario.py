@@ -193,7 +193,8 @@ class Controller(Protocol):
 
     def reset(self, scenario: Scenario) -> None: ...
 
-    def act(self, obs: Observation) -> np.ndarray: ...
+    def act(self, obs: Observation) -> np.ndarray | None:
+        """``[B, A]`` actions; None hands the step to the plant's own controls (``delegates``: Native)."""
 
 
 @runtime_checkable

@@ -112,7 +112,9 @@ def simulate(
     """
     tic = time.perf_counter()
     plant = RomPlant(plant) if isinstance(plant, Building) else plant
-    if workers > 1 and scenario.n_days > 1:
+    if getattr(plant, "continuous", False):
+        out = _simulate_in_turn(controller, scenario, plant, lookahead, progress, u_init)
+    elif workers > 1 and scenario.n_days > 1:
         out = _simulate_parallel(controller, scenario, plant, lookahead, progress, u_init, workers)
     else:
         out = _simulate(controller, scenario, plant, lookahead, progress, u_init)
@@ -141,6 +143,24 @@ def _simulate_parallel(controller: Controller, scenario: Scenario, plant: Plant,
     if hasattr(controller, "stats"):
         controller.stats = [s for _, stats in parts for s in stats]
     return concat([r for r, _ in parts], scenario)
+
+
+def _simulate_in_turn(controller: Controller, scenario: Scenario, plant: Plant, lookahead: int,
+                      progress: bool, u_init: np.ndarray | None) -> Rollout:
+    """A continuous plant's days, one after another on the one building (the controller ``reset`` for each
+    day); the controller's per-day ``stats`` kept in day order."""
+    parts, stats = [], []
+    try:
+        plant.reset(scenario)  # the run over all the days; each day's reset then continues it
+        for d in tqdm(range(scenario.n_days), desc=f"{getattr(controller, 'name', 'controller')} days on "
+                      f"{plant.name}", disable=not progress, leave=False):
+            parts.append(_simulate(controller, scenario.subset([d]), plant, lookahead, False, u_init))
+            stats += list(getattr(controller, "stats", None) or [])
+    finally:
+        plant.close()  # the run ends with the loop
+    if hasattr(controller, "stats"):
+        controller.stats = stats
+    return concat(parts, scenario)
 
 
 def concat(rollouts: list[Rollout], scenario: Scenario) -> Rollout:
@@ -172,7 +192,7 @@ def _simulate(controller: Controller, scenario: Scenario, plant: Plant, lookahea
         tic = time.perf_counter()
         action = controller.act(obs)
         ctrl_time += time.perf_counter() - tic
-        step = plant.apply(t, check_actions(plant, action, B))
+        step = plant.apply(t, None if action is None else check_actions(plant, action, B))
         terms = phy.charged(plant.dt_h, step.T, step.p_total, stages.at(t))
         for k, v in {"p_chiller": step.p_chiller, "p_fan": step.p_fan, "p_total": step.p_total, **terms}.items():
             rec[k][:, t] = v

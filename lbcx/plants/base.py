@@ -53,6 +53,10 @@ class Plant(Protocol):
     dt_h: float
     #: ``[A]`` the action taken as the one before the first step (the controllers' ``u_prev`` at step 0).
     u_rest: np.ndarray
+    #: True: one building living through the days one after another (the loop runs them in turn, each
+    #: ``reset`` continuing from where the last left it); False (the ROM): the days side by side, each
+    #: from the scenario's ``T0``.
+    continuous: bool
 
     def reset(self, scenario: Scenario) -> None:
         """Start the scenario's days at their first step."""
@@ -60,8 +64,9 @@ class Plant(Protocol):
     def read(self, t: int) -> Reading:
         """The sensors' reading at step ``t`` of the scenario."""
 
-    def apply(self, t: int, u: np.ndarray) -> Applied:
-        """Apply ``u`` ``[B, A]`` during step ``t`` and advance to step ``t + 1``."""
+    def apply(self, t: int, u: np.ndarray | None) -> Applied:
+        """Apply ``u`` ``[B, A]`` during step ``t`` and advance to step ``t + 1``; None: the building's own
+        controls decide (a plant without controls of its own refuses it)."""
 
     def temps(self) -> np.ndarray:
         """``[B, Z]`` the true zone temperatures now (after the last step applied)."""

@@ -68,6 +68,7 @@ class RomPlant:
     a batch of days, each from its own ``T0``, read through ``sensors``."""
 
     name = "rom"
+    continuous = False
 
     def __init__(self, building: Building, sensors: Sensors = EXACT) -> None:
         self.building, self.sensors = building, sensors
@@ -88,7 +89,10 @@ class RomPlant:
         T = self.sensors.read(T, self._sc.days, self._sc.first_step + t)
         return Reading(T, self.building.state_from_temps(T))
 
-    def apply(self, t: int, u: np.ndarray) -> Applied:
+    def apply(self, t: int, u: np.ndarray | None) -> Applied:
+        if u is None:
+            raise ValueError("the ROM plant has no controls of its own: a controller must act "
+                             "(controller=native runs on plant=energyplus)")
         b, w = self.building, self._sc.w[:, t]
         u = np.clip(u, self.lb, self.ub)
         T = phy.temps(b, self._x)
@@ -100,8 +104,25 @@ class RomPlant:
         return phy.temps(self.building, self._x)
 
 
+class RomVariant:
+    """What the ROM's variants give the experiment: no inputs of their own (the ``data`` group's), and the
+    :class:`RomPlant` of their simulated building."""
+
+    sensors: Sensors
+    #: The ROM has no controls of its own (``controller=native`` needs them).
+    own_controls = False
+
+    def site(self, period: tuple[str, str]) -> None:
+        """The ROM's plants take the site's inputs and the model's action box."""
+        return None
+
+    def make(self, simulated: Building, model: Building, sensors: Sensors) -> RomPlant:
+        """The plant of a test: ``simulated`` read through ``sensors``."""
+        return RomPlant(simulated, sensors)
+
+
 @dataclass(frozen=True)
-class Nominal:
+class Nominal(RomVariant):
     """The plant is the model."""
 
     name: str = "nominal"
@@ -115,7 +136,7 @@ class Nominal:
 
 
 @dataclass(frozen=True)
-class Perturbed:
+class Perturbed(RomVariant):
     """The model's coefficients with seeded multiplicative errors (see the module docstring)."""
 
     #: Relative standard deviation of ``A`` and ``B`` rows 0-2.
