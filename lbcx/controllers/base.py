@@ -32,6 +32,9 @@ class ControllerBase:
     order: ClassVar[int] = UNRANKED
     #: Its matplotlib colour in every figure; None: one of matplotlib's ten after the built-in controllers'.
     colour: ClassVar[str | None] = None
+    #: Whether it hands every step to the plant's own controls (``act`` returns None): it runs only on a
+    #: plant that has them.
+    delegates: ClassVar[bool] = False
 
 
 @dataclass(frozen=True)
@@ -43,6 +46,7 @@ class Facts:
     learner: bool = ControllerBase.learner
     order: int = ControllerBase.order
     colour: str | None = ControllerBase.colour
+    delegates: bool = ControllerBase.delegates
 
     @classmethod
     def of(cls, controller: object) -> Facts:
