@@ -68,7 +68,7 @@ def test_bench_help_names_the_command_and_a_bad_program_stops_it_before_any_sect
     assert exit_.value.code == 2
     assert capsys.readouterr().err.splitlines()[-1].endswith(
         "error: unknown section(s) ['nope']; expected any of ['opt', 'sim', 'mpc', 'dpc', 'parallel', 'mpccl', "
-        "'rlc', 'identify']")
+        "'rlc', 'identify', 'energyplus']")
     # stdout empty: not even the reference workload ran
     assert one_error(cli("bench", "opt", "--programs", "tou", "nope", cwd=tmp_path)) == f"error: {NO_PROGRAM}"
 

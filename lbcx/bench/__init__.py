@@ -51,4 +51,7 @@ MPC K=48 <= 2 s and K=12 <= 0.6 s per day; MPC-C K=48 <= 1.5 s.
   simulation error and by one-step least squares: the 24-hour open-loop RMSE per zone on the
   validation week against the true temperatures (target <= 0.1 K), the nominal model's, and the
   seconds per fit.
+* ``energyplus``: August under the building's own controls on EnergyPlus (``plant=energyplus
+  controller=native``), lockstep at 5-minute steps, wall seconds (target: <= 10 s), beside the same
+  month of the ROM plant, interleaved ``--repeats`` times.
 """

@@ -10,6 +10,7 @@ import pandas as pd
 
 from lbcx.bench.common import reference_s
 from lbcx.bench.dpc import DPC_BENCH_EPOCHS, bench_dpc
+from lbcx.bench.energyplus import bench_energyplus
 from lbcx.bench.identify import bench_identify
 from lbcx.bench.mpc import bench_mpc
 from lbcx.bench.mpccl import bench_mpccl
@@ -52,6 +53,7 @@ RUNNERS: dict[str, Callable[[Settings], Rows]] = {
                                    overrides=tuple(s.mpccl_override)),
     "rlc": lambda s: bench_rlc(overrides=tuple(s.rlc_override), seeds=s.seeds),
     "identify": lambda s: bench_identify(),
+    "energyplus": lambda s: bench_energyplus(s.repeats),
 }
 SECTIONS = tuple(RUNNERS)
 
