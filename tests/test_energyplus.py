@@ -54,16 +54,20 @@ def test_two_days_of_the_native_controls_and_of_mpc_on_energyplus(native):
     assert m.comfort_cost[1].sum() < 0.05 * r.comfort_cost[1].sum()
 
 
+class Fixed:
+    """The same action every step: flows 0.25-0.35 kg/s, supply air at 12 C."""
+
+    name = "fixed"
+    u = np.array([[0.30, 0.25, 0.30, 0.25, 0.35, 12.0]])
+
+    def reset(self, scenario):
+        pass
+
+    def act(self, obs):
+        return self.u
+
+
 def test_what_is_actuated_is_what_energyplus_applies(native):
-    class Fixed:
-        name = "fixed"
-
-        def reset(self, scenario):
-            pass
-
-        def act(self, obs):
-            return np.array([[0.30, 0.25, 0.30, 0.25, 0.35, 12.0]])
-
     r = simulate(Fixed(), native.scenario("test").subset([0]), native.test_plant())
     assert np.allclose(r.u[0, :, :5], [0.30, 0.25, 0.30, 0.25, 0.35], atol=1e-6)  # every step's flows
     # The supply air after the fan, against the coils' setpoint: the fan's heat, about 1 K once the units run
@@ -99,3 +103,39 @@ def test_run_py_refuses_a_missing_weather_file_in_one_line(tmp_path):
     assert out.returncode == 2
     lines = [line for line in out.stderr.splitlines() + out.stdout.splitlines() if "nowhere.epw" in line]
     assert len(lines) == 1 and "no such weather file" in lines[0]
+
+
+def _energyplus_threads() -> list:
+    import threading
+
+    return [t for t in threading.enumerate() if t.name == "energyplus" and t.is_alive()]
+
+
+def test_a_failing_controller_or_callback_stops_energyplus_and_raises_in_the_loop(native, monkeypatch):
+    from lbcx.plants.energyplus.bridge import EnergyPlusError, Run
+
+    class Failing:
+        name = "failing"
+
+        def reset(self, scenario):
+            self.t = 0
+
+        def act(self, obs):
+            self.t += 1
+            if self.t == 5:
+                raise RuntimeError("the controller broke at step 5")
+            return None
+
+    day = native.scenario("test").subset([0])
+    with pytest.raises(RuntimeError, match="the controller broke at step 5"):
+        simulate(Failing(), day, native.test_plant())
+    assert _energyplus_threads() == []  # the loop's end stopped EnergyPlus
+
+    def broken(self, s, u):
+        raise KeyError("no such actuator")
+
+    monkeypatch.setattr(Run, "_actuate", broken)
+    with pytest.raises(EnergyPlusError, match=r"^inside EnergyPlus's callback: KeyError: 'no such actuator' "
+                                              r"\(test_energyplus.py:\d+ in broken\)$"):
+        simulate(Fixed(), day, native.test_plant())
+    assert _energyplus_threads() == []

@@ -122,8 +122,8 @@ class Run:
         if kind == "step":
             return payload
         self.close()
-        if kind == "error":
-            raise EnergyPlusError(f"inside EnergyPlus's callback: {payload}")
+        if kind == "error":  # the exception raised in EnergyPlus's thread, its traceback kept as the cause
+            raise EnergyPlusError(f"inside EnergyPlus's callback: {_one_line(payload)}") from payload
         raise EnergyPlusError(f"EnergyPlus ended (exit status {payload}) before the loop was done; "
                               f"{self.out / 'eplusout.err'}:\n{_tail(self.out / 'eplusout.err')}")
 
@@ -140,8 +140,8 @@ class Run:
             ours = runtime.all_callbacks[n0:]
         try:
             rc = rt.run_energyplus(self.state, ["-w", str(self.epw), "-d", str(self.out), str(self.idf)])
-        except BaseException:
-            self._obs.put(("error", traceback.format_exc(limit=3)))
+        except BaseException as err:  # surfaced in the loop's thread
+            self._obs.put(("error", err))
             rc = -1
         finally:
             with _lock:
@@ -157,9 +157,9 @@ class Run:
             try:
                 if self._live(s):
                     fn(self, s)
-            except BaseException:
+            except BaseException as err:  # surfaced in the loop's thread; EnergyPlus stops
                 self._stopping = True
-                self._obs.put(("error", traceback.format_exc(limit=3)))
+                self._obs.put(("error", err))
                 self.api.runtime.stop_simulation(s)
         return call
 
@@ -276,6 +276,13 @@ def _design(ex: Any, s: Any, zones: list[Zone]) -> dict[str, np.ndarray]:
                                         z.terminal) for z in zones]),
             "outdoor_air_min": np.array([value("Outdoor Air Controller Minimum Mass Flow Rate",
                                                f"{z.unit}_OA_Controller") for z in zones])}
+
+
+def _one_line(err: BaseException) -> str:
+    """``KeyError: 'x' (bridge.py:181 in _act_cb)``: the exception and where it was raised."""
+    frame = traceback.extract_tb(err.__traceback__)[-1] if err.__traceback__ else None
+    where = f" ({Path(frame.filename).name}:{frame.lineno} in {frame.name})" if frame else ""
+    return f"{type(err).__name__}: {err}{where}"
 
 
 def _tail(path: Path, n: int = 8) -> str:
