@@ -33,12 +33,13 @@ from hydra.utils import get_object
 from omegaconf import DictConfig, OmegaConf
 
 from lbcx import tracking
+from lbcx.building.physics import Building
 from lbcx.config import CONF_DIR, ConfigError
 from lbcx.controllers.base import Facts
 from lbcx.experiment.assembly import Experiment, build, sensed
 from lbcx.identify import Fit, save_model
 from lbcx.inputs.scenario import Scenario
-from lbcx.loop.metrics import daily_kpis, solver_metrics
+from lbcx.loop.metrics import daily_kpis, model_power, solver_metrics
 from lbcx.loop.simulate import Rollout, simulate
 from lbcx.resources import memory
 from lbcx.resources.threads import use_threads
@@ -61,7 +62,7 @@ def evaluate(exp: Experiment, controller: Any, scenario: Scenario) -> tuple[Roll
     rollout, fits = exp.source.test(controller, scenario, run, lambda r: sensed(exp, r, "the test days so far"))
     if fits:
         log_adaptive(fits)
-    return rollout, daily_kpis(rollout, exp.building.dt_h)
+    return rollout, daily_kpis(rollout, exp.building.dt_h, exp.building)
 
 
 def run(cfg: DictConfig) -> pd.DataFrame:
@@ -296,7 +297,7 @@ def make_run(exp: Experiment, job: Job, ref: float | None) -> dict[str, Any]:
         rel = (means["cost"] - ref) / ref if ref else float("nan")
         daily["rel_error_vs_opt"] = rel
         readings = sensed(exp, rollout, "the test days").T if exp.sensors.temp_k else None
-        log_results(job, controller, rollout, daily, means, rel, trained, readings)
+        log_results(job, controller, rollout, daily, means, rel, trained, readings, exp.building)
         if exp.identified is not None:
             log_identified(exp.identified)
         logged = contract.of(controller, Facts.of(controller).learner, "train/peak_rss_gb" in trained, bool(ref))
@@ -341,16 +342,19 @@ def fit(exp: Experiment, controller: Any) -> dict[str, float]:
 
 
 def log_results(job: Job, controller: Any, rollout: Rollout, daily: pd.DataFrame, means: dict[str, float],
-                rel: float, trained: dict[str, float], readings: np.ndarray | None = None) -> None:
+                rel: float, trained: dict[str, float], readings: np.ndarray | None = None,
+                model: Building | None = None) -> None:
     """Metrics, the daily table, every step's trajectory (with the noisy sensors' ``readings`` of the zone
-    temperatures beside the true ones, if the plant has such sensors), the hottest test day's figure, solver
-    stats."""
+    temperatures beside the true ones, if the plant has such sensors, and the ``model``'s power formula on the
+    applied actions beside the metered power), the hottest test day's figure, solver stats."""
     headless()
     stats = getattr(controller, "stats", None)
     tracking.log_metrics({**{tracking.kpi_metric(k): v for k, v in means.items()},
                           "test/rel_error_vs_opt": rel, **trained,
                           "test/wall_per_day_s": rollout.wall_s / len(daily), **solver_metrics(stats)})
     traj = rollout.trajectories(readings)
+    if model is not None:
+        traj["p_total_model"] = model_power(model, rollout).ravel()
     hottest = daily.loc[daily["mean_T_oa"].idxmax(), "date"]
     hot_cost = daily.set_index("date").loc[hottest, "cost"]
     with tempfile.TemporaryDirectory() as tmp:

@@ -13,6 +13,7 @@ import pytest
 from lbcx.config import ConfigError, compose_config
 from lbcx.experiment.assembly import build
 from lbcx.inputs.fetch import DataError
+from lbcx.loop.metrics import daily_kpis
 from lbcx.loop.simulate import simulate
 from lbcx.plants.energyplus import EnergyPlus
 
@@ -42,6 +43,9 @@ def test_two_days_of_the_native_controls_and_of_mpc_on_energyplus(native):
     assert r.T.shape == (2, 289, 5) and np.all((r.T > 20) & (r.T < 32))
     assert np.all(r.p_total >= 0) and np.all(r.p_total < 15) and r.p_total.sum() > 0
     assert np.allclose(r.p_total, r.p_fan + r.p_chiller, atol=1e-6)  # all HVAC electricity: fans and DX
+    # The model's power formula on the same actions is another number than what the building metered.
+    rom_kwh = daily_kpis(r, native.building.dt_h, native.building)["energy_kwh_model"]
+    assert np.all(rom_kwh > 0) and not np.allclose(rom_kwh, r.p_total.sum(1) / 12, rtol=0.05)
     mpc_exp = build(compose_config([*BASE, "controller=mpc", "lookahead=6"]))
     m = simulate(mpc_exp.controller(), mpc_exp.scenario("test"), mpc_exp.test_plant())
     flows = m.u[..., :5]  # what the units delivered: within the building's box

@@ -85,3 +85,14 @@ def test_noisy_sensors_change_what_controllers_read_not_what_the_plant_does():
     _, mpc_exact = evaluate(exact, exact.controller(), exact.scenario("test"))
     _, mpc_noisy = evaluate(noisy, noisy.controller(), test)
     assert not np.allclose(mpc_exact["cost"], mpc_noisy["cost"])
+
+
+def test_the_models_power_beside_the_metered_is_the_metered_on_the_rom_plant():
+    from lbcx.loop.metrics import daily_kpis, model_power
+    from lbcx.loop.simulate import simulate
+
+    exp = build(compose_config(BASE))
+    r = simulate(exp.controller(), exp.scenario("test"), exp.test_plant())
+    assert np.array_equal(model_power(exp.building, r), r.p_total)  # one formula, the ROM plant meters it
+    daily = daily_kpis(r, exp.building.dt_h, exp.building)
+    assert np.array_equal(daily["energy_kwh_model"], daily["energy_kwh"]) and daily["energy_kwh"].min() > 0

@@ -7,15 +7,22 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from lbcx.building.physics import band_deviation
+from lbcx.building.physics import Building, band_deviation, power
 from lbcx.loop.simulate import Rollout
 
 KPIS = ("cost", "energy_cost", "comfort_cost", "pc_cost", "energy_kwh", "discomfort_kh", "peak_kw",
         "limit_excess_kwh", "time_per_day_s")
 
 
-def daily_kpis(rollout: Rollout, dt_h: float) -> pd.DataFrame:
-    """One row per day.
+def model_power(model: Building, rollout: Rollout) -> np.ndarray:
+    """``[B, N]`` kW: the model's power formula on the actions the plant applied and the step's inputs, beside
+    what the plant metered (the same on the ROM plant; EnergyPlus meters its own equipment)."""
+    sc = rollout.scenario
+    return power(model, rollout.u, sc.w[:, : sc.n_steps])[2]
+
+
+def daily_kpis(rollout: Rollout, dt_h: float, model: Building | None = None) -> pd.DataFrame:
+    """One row per day (and ``energy_kwh_model``, the ``model``'s power formula's energy, given a model).
 
     * ``cost`` (and its parts): the paper's daily cost, eq. (5);
     * ``energy_kwh``: HVAC energy, sum of P tau;
@@ -29,6 +36,7 @@ def daily_kpis(rollout: Rollout, dt_h: float) -> pd.DataFrame:
     dev = band_deviation(T, sc.band_lo[None, :, None], sc.band_hi[None, :, None])
     excess = (np.zeros_like(rollout.p_total) if sc.limit is None
               else np.maximum(rollout.p_total - sc.limit, 0.0))
+    model_kwh = {} if model is None else {"energy_kwh_model": model_power(model, rollout).sum(1) * dt_h}
     return pd.DataFrame({
         "date": [d.strftime("%Y-%m-%d") for d in sc.days],
         "cost": rollout.cost.sum(1),
@@ -41,6 +49,7 @@ def daily_kpis(rollout: Rollout, dt_h: float) -> pd.DataFrame:
         "limit_excess_kwh": excess.sum(1) * dt_h,
         "time_per_day_s": np.full(sc.n_days, rollout.controller_time_s / sc.n_days),
         "mean_T_oa": sc.w[:, :, 0].mean(1),
+        **model_kwh,
     })
 
 
