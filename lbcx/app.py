@@ -4,7 +4,8 @@
       select     the experiment's grid and per-controller overrides   (in_grid, with_controller_overrides)
       build      validate the config, load every input                (build -> Experiment)
       open       threads, the MLflow store, checks needing the store (open_store, preflight)
-      baseline   OPT's mean test cost: found in the store, or run first (baseline)
+      baseline   the reference's mean test cost (OPT's; on EnergyPlus the building's own controls'):
+                 found in the store, or run first (baseline)
       run_controller
         decide   FINISHED already (skip), interrupted (resume), or new (decide -> Job)
         fit      learners train on the training days, validate on the validation days
@@ -66,7 +67,7 @@ def evaluate(exp: Experiment, controller: Any, scenario: Scenario) -> tuple[Roll
 
 
 def run(cfg: DictConfig) -> pd.DataFrame:
-    """One job: its controller's run, with OPT's first when the store has no baseline for it."""
+    """One job: its controller's run, with the reference's (OPT's) first when the store has no baseline for it."""
     if not in_grid(cfg):
         log.info("%s with lookahead=%s, seed=%s is not in this experiment's grid: skipped", cfg.controller.name,
                  cfg.lookahead, cfg.seed)
@@ -76,11 +77,11 @@ def run(cfg: DictConfig) -> pd.DataFrame:
     open_store(exp)
     preflight(exp)
     key = tracking.baseline_key(cfg, exp.test_site.exogenous_sha256, exp.days["test"])
-    # One OPT per baseline key, whoever needs it first: concurrent runs of the same setting wait for it.
+    # One reference run per baseline key, whoever needs it first: concurrent runs of the setting wait for it.
     lock = tracking.store_lock(cfg.mlflow.tracking_uri, f"baseline-{key}")
-    with tracking.held(lock, "the OPT baseline another run computes"):
+    with tracking.held(lock, f"the {exp.reference} baseline another run computes"):
         ref, rows = baseline(exp, key)
-        if ref is None and cfg.controller.name == "opt":  # this run is the baseline the others wait for
+        if ref is None and cfg.controller.name == exp.reference:  # the baseline the others wait for
             return pd.DataFrame([run_controller(exp, cfg.controller, key, None)])
     rows.append(run_controller(exp, cfg.controller, key, ref))
     return pd.DataFrame(rows)
@@ -140,16 +141,17 @@ def preflight(exp: Experiment) -> None:
 
 
 def baseline(exp: Experiment, key: str) -> tuple[float | None, list[dict[str, Any]]]:
-    """OPT's mean test cost for this setting, and the rows of the runs made to get it: found in the
-    store, or computed now as its own run (unless ``baseline=false`` or the job is OPT itself)."""
-    ref = tracking.find_baseline(key)
-    if ref is not None or not exp.cfg.baseline or exp.cfg.controller.name == "opt":
+    """The reference's (OPT's) mean test cost for this setting, and the rows of the runs made to get it: found
+    in the store, or computed now as its own run (unless ``baseline=false`` or the job is the reference)."""
+    ref = tracking.find_baseline(key, exp.reference)
+    if ref is not None or not exp.cfg.baseline or exp.cfg.controller.name == exp.reference:
         return ref, []
-    opt_cfg = OmegaConf.load(CONF_DIR / "controller" / "opt.yaml")
-    opt_cfg.pop("defaults", None)
-    opt_cfg.progress = exp.cfg.progress
-    log.info("no OPT baseline for this program/data/days in the store: computing it first")
-    row = run_controller(exp, opt_cfg, key, None)
+    ref_cfg = OmegaConf.load(CONF_DIR / "controller" / f"{exp.reference}.yaml")
+    ref_cfg.pop("defaults", None)
+    if "progress" in ref_cfg:
+        ref_cfg.progress = exp.cfg.progress
+    log.info("no %s baseline for this program/data/days in the store: computing it first", exp.reference)
+    row = run_controller(exp, ref_cfg, key, None)
     return row["cost_mean"], [row]
 
 
@@ -276,8 +278,8 @@ def run_controller(exp: Experiment, controller_cfg: DictConfig, key: str, ref: f
     log.info("%s: already FINISHED in the store with the same config (run %s); skipping (force=true re-runs)",
              job.run_name, r["run_id"])
     means = {k: r.get(f"metrics.{tracking.kpi_metric(k)}", float("nan")) for k in tracking.SUMMARY_KPIS}
-    return summary(r["run_id"], exp.cfg, job, r.get("metrics.test/rel_error_vs_opt", float("nan")), means,
-                   skipped=True)
+    rel = tracking.rel_metric(exp.reference)
+    return summary(r["run_id"], exp.cfg, job, {rel: r.get(f"metrics.{rel}", float("nan"))}, means, skipped=True)
 
 
 def make_run(exp: Experiment, job: Job, ref: float | None) -> dict[str, Any]:
@@ -293,14 +295,15 @@ def make_run(exp: Experiment, job: Job, ref: float | None) -> dict[str, Any]:
             if hasattr(controller, "close"):  # release training resources (e.g. RLlib's actors)
                 controller.close()
         means = {k: float(daily[k].mean()) for k in tracking.SUMMARY_KPIS}
-        ref = means["cost"] if job.name == "opt" else ref
-        rel = (means["cost"] - ref) / ref if ref else float("nan")
-        daily["rel_error_vs_opt"] = rel
+        ref = means["cost"] if job.name == exp.reference else ref
+        rel = {tracking.rel_metric(exp.reference): (means["cost"] - ref) / ref if ref else float("nan")}
+        daily[next(iter(rel)).removeprefix("test/")] = next(iter(rel.values()))
         readings = sensed(exp, rollout, "the test days").T if exp.sensors.temp_k else None
         log_results(job, controller, rollout, daily, means, rel, trained, readings, exp.building)
         if exp.identified is not None:
             log_identified(exp.identified)
-        logged = contract.of(controller, Facts.of(controller).learner, "train/peak_rss_gb" in trained, bool(ref))
+        logged = contract.of(controller, Facts.of(controller).learner, "train/peak_rss_gb" in trained,
+                             next(iter(rel)) if ref else None)
         if gaps := contract.missing(run_id, logged):
             log.warning("%s logged no %s (README, 'What a run logs')", job.run_name, ", ".join(gaps))
     return summary(run_id, exp.cfg, job, rel, means)
@@ -342,7 +345,7 @@ def fit(exp: Experiment, controller: Any) -> dict[str, float]:
 
 
 def log_results(job: Job, controller: Any, rollout: Rollout, daily: pd.DataFrame, means: dict[str, float],
-                rel: float, trained: dict[str, float], readings: np.ndarray | None = None,
+                rel: dict[str, float], trained: dict[str, float], readings: np.ndarray | None = None,
                 model: Building | None = None) -> None:
     """Metrics, the daily table, every step's trajectory (with the noisy sensors' ``readings`` of the zone
     temperatures beside the true ones, if the plant has such sensors, and the ``model``'s power formula on the
@@ -350,7 +353,7 @@ def log_results(job: Job, controller: Any, rollout: Rollout, daily: pd.DataFrame
     headless()
     stats = getattr(controller, "stats", None)
     tracking.log_metrics({**{tracking.kpi_metric(k): v for k, v in means.items()},
-                          "test/rel_error_vs_opt": rel, **trained,
+                          **rel, **trained,
                           "test/wall_per_day_s": rollout.wall_s / len(daily), **solver_metrics(stats)})
     traj = rollout.trajectories(readings)
     if model is not None:
@@ -368,9 +371,11 @@ def log_results(job: Job, controller: Any, rollout: Rollout, daily: pd.DataFrame
         tracking.log_folder(folder)
 
 
-def summary(run_id: str, cfg: DictConfig, job: Job, rel: float, means: dict[str, float],
+def summary(run_id: str, cfg: DictConfig, job: Job, rel: dict[str, float], means: dict[str, float],
             **extra: Any) -> dict[str, Any]:
-    """The row of a run in the table :func:`run` returns (no lookahead for a controller that does not use one)."""
+    """The row of a run in the table :func:`run` returns (no lookahead for a controller that does not use one);
+    ``rel``: its relative cost, by metric name (``test/rel_error_vs_opt``)."""
     return {"run_id": run_id, "controller": job.name, "program": cfg.program.name,
             "lookahead": cfg.lookahead if uses_lookahead(job.controller_cfg) else pd.NA,
-            "rel_error_vs_opt": rel, **extra, **{f"{k}_mean": v for k, v in means.items()}}
+            **{k.removeprefix("test/"): v for k, v in rel.items()}, **extra,
+            **{f"{k}_mean": v for k, v in means.items()}}

@@ -86,6 +86,11 @@ class Experiment:
         return make_scenario(inputs, self.program, self.days[split], self.cfg.days.start_step,
                              self.cfg.days.n_steps, forecast=forecast)
 
+    @property
+    def reference(self) -> str:
+        """The controller every run is compared with: OPT on the ROM, the building's own controls on EnergyPlus."""
+        return self.variant.reference
+
     def test_plant(self, sensors: Sensors | None = None) -> Plant:
         """A plant for the days of a test: the ``plant`` group's, read through its sensors (or ``sensors``)."""
         return self.variant.make(self.simulated, self.building, self.sensors if sensors is None else sensors)

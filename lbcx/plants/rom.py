@@ -111,6 +111,8 @@ class RomVariant:
     sensors: Sensors
     #: The ROM has no controls of its own (``controller=native`` needs them).
     own_controls = False
+    #: The controller every run is compared with (``test/rel_error_vs_opt``): the optimum on the plant.
+    reference = "opt"
 
     def site(self, period: tuple[str, str]) -> None:
         """The ROM's plants take the site's inputs and the model's action box."""

@@ -235,7 +235,8 @@ def experiment_tags(cfg: DictConfig) -> dict[str, str]:
                                    f"{cfg.program.name.upper()} demand-response program. One run per controller, "
                                    "lookahead K, seed and condition (the run name says which); "
                                    "test/rel_error_vs_opt is its cost on the test days over OPT's on the same "
-                                   "days. `make report` compares the cells with their intervals."}
+                                   "days (on EnergyPlus test/rel_error_vs_native: over the building's own "
+                                   "controls'). `make report` compares the cells with their intervals."}
 
 
 def setup(cfg: DictConfig) -> None:
@@ -254,10 +255,16 @@ def setup(cfg: DictConfig) -> None:
             mlflow.MlflowClient().set_experiment_tag(experiment.experiment_id, k, v)
 
 
-def find_baseline(key: str) -> float | None:
-    """``test/cost_mean`` of the newest FINISHED OPT run with this baseline key, if any."""
+def rel_metric(reference: str) -> str:
+    """The metric of a run's cost relative to ``reference``'s on the same days: ``test/rel_error_vs_opt``."""
+    return f"test/rel_error_vs_{reference}"
+
+
+def find_baseline(key: str, reference: str = "opt") -> float | None:
+    """``test/cost_mean`` of the newest FINISHED run of ``reference`` (OPT) with this baseline key, if any."""
     runs = mlflow.search_runs(
-        filter_string=f"tags.baseline_key = '{key}' and tags.controller = 'opt' and attributes.status = 'FINISHED'",
+        filter_string=f"tags.baseline_key = '{key}' and tags.controller = '{reference}' "
+                      "and attributes.status = 'FINISHED'",
         order_by=["attributes.start_time DESC"], max_results=1,
     )
     if len(runs) == 0 or "metrics.test/cost_mean" not in runs:

@@ -29,11 +29,13 @@ class Logged:
         return Logged(keep(self.tags), keep(self.metrics), keep(self.artifacts))
 
 
-#: Every run: its cell and provenance, its test KPIs (the relative error unless ``baseline=false``), its
-#: tables, trajectories and figure.
+#: The relative cost of every run on the ROM plant (unless ``baseline=false``): over OPT's on the same days.
+REL_ERROR = "test/rel_error_vs_opt"
+#: Every run: its cell and provenance, its test KPIs (the relative cost on EnergyPlus is
+#: ``test/rel_error_vs_native``), its tables, trajectories and figure.
 EVERY_RUN = Logged(
     tags=("controller", "program", "lookahead", "seed", "condition", "git_commit", "baseline_key", "config_hash"),
-    metrics=(*(kpi_metric(k) for k in SUMMARY_KPIS), "test/rel_error_vs_opt", "test/wall_per_day_s"),
+    metrics=(*(kpi_metric(k) for k in SUMMARY_KPIS), REL_ERROR, "test/wall_per_day_s"),
     artifacts=("config.yaml", "daily.csv", "trajectories.parquet", "hottest_day.png"))
 #: A controller that trains on the training days (it has ``fit``: RBC's schedule search, the learners).
 TRAINS = Logged(tags=("val_days", "training_key"), metrics=("train/time_s",))
@@ -46,7 +48,7 @@ SOLVES = Logged(metrics=("test/solver_failures", "test/solves", "test/solve_s_me
 #: Logged where they apply, beyond the kinds above: the input files' digests, the solver's iterations where
 #: it reports them, RLC's env steps, the run whose training a run reused.
 WHERE_THEY_APPLY = Logged(tags=("input_sha256.*", "trained_by"),
-                          metrics=("test/iterations_median", "train/env_steps"))
+                          metrics=("test/iterations_median", "train/env_steps", "test/rel_error_vs_native"))
 
 
 def expected(trains: bool, learns: bool, solves: bool) -> Logged:
@@ -58,11 +60,13 @@ def expected(trains: bool, learns: bool, solves: bool) -> Logged:
     return out
 
 
-def of(controller: Any, learner: bool, trained: bool, compared: bool) -> Logged:
+def of(controller: Any, learner: bool, trained: bool, relative: str | None) -> Logged:
     """What the run of ``controller`` logs: ``learner`` its fact, ``trained`` whether it trained this run,
-    ``compared`` whether it had OPT's cost to compare with."""
+    ``relative`` the metric of its cost relative to the plant's reference (``test/rel_error_vs_opt``; on
+    EnergyPlus ``test/rel_error_vs_native``), None without a reference's cost to compare with."""
     out = expected(hasattr(controller, "fit"), learner and trained, bool(getattr(controller, "stats", None)))
-    return out if compared else out.without("test/rel_error_vs_opt")
+    out = out.without(REL_ERROR)
+    return out if relative is None else out | Logged(metrics=(relative,))
 
 
 def missing(run_id: str, logged: Logged) -> list[str]:

@@ -74,6 +74,9 @@ class EnergyPlus:
     name: str = "energyplus"
     #: The building's own thermostat and unit controls run whenever no controller acts (``controller=native``).
     own_controls: ClassVar[bool] = True
+    #: The controller every run is compared with (``test/rel_error_vs_native``): no optimum can be solved on
+    #: EnergyPlus, and the building's own controls are what a controller would replace.
+    reference: ClassVar[str] = "native"
 
     def __post_init__(self) -> None:
         if len(self.zones) != N_ZONES:
