@@ -22,6 +22,7 @@ from __future__ import annotations
 import datetime as dt
 import hashlib
 import json
+import logging
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,6 +41,8 @@ from lbcx.plants.rom import EXACT, Sensors
 
 if TYPE_CHECKING:
     from lbcx.inputs.scenario import Scenario
+
+log = logging.getLogger(__name__)
 
 #: Bumped when what :meth:`EnergyPlus.site` records changes (its cache is keyed on it).
 SITE_VERSION = 1
@@ -114,6 +117,8 @@ class EnergyPlus:
                              + repr((self.zones, period, SITE_VERSION)).encode()).hexdigest()[:16]
         csv, box = cache_dir() / f"energyplus-{key}.csv", cache_dir() / f"energyplus-{key}.json"
         if not (csv.is_file() and box.is_file()):
+            log.info("EnergyPlus: recording %s's inputs under its own controls, %s to %s (once; cached in %s)",
+                     building.name, *period, csv.parent)
             exo, design = record(building, weather, zones, *(pd.Timestamp(d).date() for d in period))
             exo.to_csv(csv.with_suffix(".tmp"))
             box.write_text(json.dumps({k: v.tolist() for k, v in design.items()}))
