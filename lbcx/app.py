@@ -296,14 +296,15 @@ def make_run(exp: Experiment, job: Job, ref: float | None) -> dict[str, Any]:
                 controller.close()
         means = {k: float(daily[k].mean()) for k in tracking.SUMMARY_KPIS}
         ref = means["cost"] if job.name == exp.reference else ref
-        rel = {tracking.rel_metric(exp.reference): (means["cost"] - ref) / ref if ref else float("nan")}
-        daily[next(iter(rel)).removeprefix("test/")] = next(iter(rel.values()))
+        rel_name = tracking.rel_metric(exp.reference)
+        rel = {rel_name: (means["cost"] - ref) / ref if ref else float("nan")}
+        daily[rel_name.removeprefix("test/")] = rel[rel_name]
         readings = sensed(exp, rollout, "the test days").T if exp.sensors.temp_k else None
         log_results(job, controller, rollout, daily, means, rel, trained, readings, exp.building)
         if exp.identified is not None:
             log_identified(exp.identified)
         logged = contract.of(controller, Facts.of(controller).learner, "train/peak_rss_gb" in trained,
-                             next(iter(rel)) if ref else None)
+                             rel_name if ref else None)
         if gaps := contract.missing(run_id, logged):
             log.warning("%s logged no %s (README, 'What a run logs')", job.run_name, ", ".join(gaps))
     return summary(run_id, exp.cfg, job, rel, means)

@@ -112,7 +112,7 @@ def simulate(
     """
     tic = time.perf_counter()
     plant = RomPlant(plant) if isinstance(plant, Building) else plant
-    if getattr(plant, "continuous", False):
+    if plant.continuous:
         out = _simulate_in_turn(controller, scenario, plant, lookahead, progress, u_init)
     elif workers > 1 and scenario.n_days > 1:
         out = _simulate_parallel(controller, scenario, plant, lookahead, progress, u_init, workers)

@@ -69,7 +69,7 @@ class EnergyPlus:
     weather_file: str = "USA_VA_Sterling-Washington.Dulles.Intl.AP.724030_TMY3.epw"
     #: The building's zones in the model's order (the published ROM: perimeter S, E, N, W, then the core).
     zones: tuple[str, ...] = ("Perimeter_ZN_1", "Perimeter_ZN_2", "Perimeter_ZN_3", "Perimeter_ZN_4", "Core_ZN")
-    #: Supply air temperature range, C (the coil setpoint; the fan adds about 1 K after it).
+    #: Supply air temperature range, C: the coils' setpoint (the supply fan heats the air after them).
     supply_T: tuple[float, float] = (10.0, 16.0)
     #: Standard deviation of the zone temperature readings the controllers get, K.
     sensor_k: float = 0.0
@@ -181,16 +181,20 @@ class EnergyPlusPlant:
         day lies ahead within it (the steps between under the building's own controls), else in a new run
         over the scenario's days."""
         first, last = scenario.days[0].date(), scenario.days[-1].date()
-        target = lambda: (first - self._span[0]).days * STEPS_PER_DAY + scenario.first_step  # noqa: E731
-        if self._run is None or not (self._span[0] <= first and last <= self._span[1]) or target() < self._at:
+        within = self._run is not None and self._span[0] <= first and last <= self._span[1]
+        if not within or self._step_of(first, scenario.first_step) < self._at:
             self.close()
             self._tmp = tempfile.TemporaryDirectory(prefix="lbcx-energyplus-")
             self._run = _run(Path(self._tmp.name), *self.files, self.zones, first, last)
             self._span, self._at = (first, last), 0
             self._last = self._run.start()
-        while self._at < target():
+        while self._at < self._step_of(first, scenario.first_step):
             self._last, self._at = self._run.step(None), self._at + 1
         self._sc = scenario
+
+    def _step_of(self, day: dt.date, step: int) -> int:
+        """The index in the current run of ``step`` of ``day``."""
+        return (day - self._span[0]).days * STEPS_PER_DAY + step
 
     def read(self, t: int) -> Reading:
         T = self.sensors.read(self._last.T[None], self._sc.days, self._sc.first_step + t)
