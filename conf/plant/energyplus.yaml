@@ -10,7 +10,7 @@ building_file: RefBldgSmallOfficeNew2004_Chicago.idf
 weather_file: USA_VA_Sterling-Washington.Dulles.Intl.AP.724030_TMY3.epw
 # The building's zones in the model's order (the published ROM: perimeter S, E, N, W, then the core).
 zones: [Perimeter_ZN_1, Perimeter_ZN_2, Perimeter_ZN_3, Perimeter_ZN_4, Core_ZN]
-# Supply air temperature range, C (the coils' setpoint; the fan adds about 1 K after them).
+# Supply air temperature range, C: the coils' setpoint (the supply fan heats the air after them).
 supply_T: [10.0, 16.0]
 sensor_k: 0.0
 seed: 0
